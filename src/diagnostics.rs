@@ -1,0 +1,115 @@
+//! Global diagnostics: energies, spread diameter, apex height, densest
+//! particle, centre of mass and the four-fold shape mode of a 2D drop.
+
+use crate::domain::Domain;
+use crate::neighbors::NeighborList;
+use crate::particles::{Kind, Particles};
+use crate::physics::Physics;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diagnostics {
+    pub kinetic_energy: f64,
+    /// sum m u, which holds the attractive vdW energy -a rho* (caloric EOS).
+    pub internal_energy: f64,
+    /// Core potentials (wall and anti-clumping) plus gravity m g y.
+    pub potential_energy: f64,
+    pub total_energy: f64,
+    /// Horizontal extent of the fluid, max x - min x.
+    pub spread_diameter: f64,
+    /// Highest fluid y above the wall surface (above y = 0 without a wall).
+    pub apex_height: f64,
+    pub max_density: f64,
+    pub n_fluid: u64,
+    pub center_of_mass: Vec<f64>,
+}
+
+/// Measure the owned particles and reduce over all ranks. `wall_top` is the
+/// wall surface height.
+pub fn measure<const D: usize>(
+    domain: &Domain,
+    p: &Particles<D>,
+    physics: &Physics<D>,
+    nl: &NeighborList,
+    wall_top: Option<f64>,
+) -> Diagnostics {
+    let mut kinetic = 0.0;
+    let mut internal = 0.0;
+    let mut potential = 0.0;
+    let mut mass = 0.0;
+    let mut moment = vec![0.0; D];
+    let (mut x_lo, mut x_hi, mut y_hi, mut rho_hi) = (f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let mut n_fluid = 0u64;
+    // Owned particles in id order, so the sums do not depend on storage order.
+    let mut order: Vec<usize> = (0..p.n_owned).filter(|&i| p.kind[i] == Kind::Fluid).collect();
+    order.sort_unstable_by_key(|&i| p.id[i]);
+    for &i in &order {
+        let m = p.mass[i];
+        let x = p.position[i];
+        kinetic += 0.5 * m * p.velocity[i].norm_squared();
+        internal += m * p.internal_energy[i];
+        if let Some(g) = &physics.gravity {
+            potential += m * g.g * x[1];
+        }
+        if let Some(ac) = &physics.anti_clumping {
+            for &j in nl.short(i) {
+                // Each fluid pair once: half from each side.
+                potential += 0.5 * ac.core.potential((x - p.position[j as usize]).norm_squared());
+            }
+        }
+        if let Some(w) = &physics.wall {
+            for &j in nl.walls(i) {
+                potential += w.core.potential((x - p.position[j as usize]).norm_squared());
+            }
+        }
+        mass += m;
+        for d in 0..D {
+            moment[d] += m * x[d];
+        }
+        x_lo = x_lo.min(x[0]);
+        x_hi = x_hi.max(x[0]);
+        y_hi = y_hi.max(x[1]);
+        rho_hi = rho_hi.max(p.density[i]);
+        n_fluid += 1;
+    }
+    let kinetic = domain.global_sum_f64(kinetic);
+    let internal = domain.global_sum_f64(internal);
+    let potential = domain.global_sum_f64(potential);
+    let mass = domain.global_sum_f64(mass);
+    let center_of_mass = moment.iter().map(|&m| domain.global_sum_f64(m) / mass).collect();
+    let x_lo = domain.global_min(x_lo);
+    let x_hi = domain.global_max(x_hi);
+    let y_hi = domain.global_max(y_hi);
+    Diagnostics {
+        kinetic_energy: kinetic,
+        internal_energy: internal,
+        potential_energy: potential,
+        total_energy: kinetic + internal + potential,
+        spread_diameter: x_hi - x_lo,
+        apex_height: y_hi - wall_top.unwrap_or(0.0),
+        max_density: domain.global_max(rho_hi),
+        n_fluid: domain.global_sum_u64(n_fluid),
+        center_of_mass,
+    }
+}
+
+/// Four-fold shape mode m4 = |sum r^4 e^{4 i theta}| / sum r^4 about the
+/// centre of mass of 2D points (a square block: 0.43; a round drop: < 0.05).
+pub fn fourfold_mode(points: &[[f64; 2]]) -> f64 {
+    let n = points.len().max(1) as f64;
+    let cx = points.iter().map(|p| p[0]).sum::<f64>() / n;
+    let cy = points.iter().map(|p| p[1]).sum::<f64>() / n;
+    let (mut re, mut im, mut norm) = (0.0, 0.0, 0.0);
+    for p in points {
+        let (x, y) = (p[0] - cx, p[1] - cy);
+        let r2 = x * x + y * y;
+        let theta = y.atan2(x);
+        re += r2 * r2 * (4.0 * theta).cos();
+        im += r2 * r2 * (4.0 * theta).sin();
+        norm += r2 * r2;
+    }
+    if norm == 0.0 {
+        0.0
+    } else {
+        (re * re + im * im).sqrt() / norm
+    }
+}

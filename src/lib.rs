@@ -1,0 +1,14 @@
+//! dropmpi: a distributed-memory van der Waals SPH solver for droplets
+//! (Bai et al. 2015; Nugent & Posch 2000). See docs/model.md for every
+//! equation and the file that computes it.
+
+pub mod diagnostics;
+pub mod domain;
+pub mod integrate;
+pub mod io;
+pub mod kernel;
+pub mod neighbors;
+pub mod particles;
+pub mod physics;
+pub mod run;
+pub mod scene;

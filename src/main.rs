@@ -1,0 +1,135 @@
+//! Command line only: parse the arguments, start MPI, hand over to the driver.
+//!
+//!   dropmpi SCENE.toml [--set key.path=value]... [--output DIR]
+//!   dropmpi check SCENE.toml [--set key.path=value]...
+//!
+//! Exit codes: 0 done, 1 output (I/O) error, 2 bad input, 3 the run became unstable.
+
+use dropmpi::domain::Domain;
+use dropmpi::run::{self, RunError};
+use dropmpi::scene;
+use std::io::Write;
+use std::path::PathBuf;
+
+const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR]\n       dropmpi check SCENE.toml [--set key.path=value]...";
+
+struct Args {
+    check: bool,
+    scene: String,
+    overrides: Vec<String>,
+    output: Option<String>,
+}
+
+fn parse_args(raw: &[String]) -> Result<Args, String> {
+    let mut args = Args { check: false, scene: String::new(), overrides: Vec::new(), output: None };
+    let mut rest = raw.iter();
+    let mut positional = Vec::new();
+    while let Some(a) = rest.next() {
+        match a.as_str() {
+            "--set" => args.overrides.push(rest.next().ok_or("--set needs key.path=value")?.clone()),
+            "--output" => args.output = Some(rest.next().ok_or("--output needs a directory")?.clone()),
+            s if s.starts_with("--set=") => args.overrides.push(s["--set=".len()..].to_string()),
+            s if s.starts_with("--output=") => args.output = Some(s["--output=".len()..].to_string()),
+            s if s.starts_with('-') => return Err(format!("unknown option '{s}'")),
+            _ => positional.push(a.clone()),
+        }
+    }
+    match positional.as_slice() {
+        [cmd, file] if cmd == "check" => {
+            args.check = true;
+            args.scene = file.clone();
+        }
+        [file] => args.scene = file.clone(),
+        _ => return Err("expected one scene file".into()),
+    }
+    Ok(args)
+}
+
+fn init_logger(rank: i32) {
+    // Rank 0 reports progress; other ranks only warnings, unless RUST_LOG says otherwise.
+    let default = if rank == 0 { "info" } else { "warn" };
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(default))
+        .format(move |buf, record| writeln!(buf, "[{} rank {rank}] {}", record.level(), record.args()))
+        .init();
+}
+
+fn real_main(domain: &Domain, raw: &[String]) -> i32 {
+    if raw.iter().any(|a| a == "--help" || a == "-h") {
+        if domain.is_root() {
+            println!("{USAGE}");
+        }
+        return 0;
+    }
+    if raw.iter().any(|a| a == "--version") {
+        if domain.is_root() {
+            println!("dropmpi {}", env!("CARGO_PKG_VERSION"));
+        }
+        return 0;
+    }
+    let args = match parse_args(raw) {
+        Ok(a) => a,
+        Err(e) => {
+            if domain.is_root() {
+                eprintln!("error: {e}\n{USAGE}");
+            }
+            return 2;
+        }
+    };
+    let report = |message: String| {
+        if domain.is_root() {
+            eprintln!("error: {message}");
+        }
+    };
+    let setup = match scene::load(&args.scene, &args.overrides) {
+        Ok(s) => s,
+        Err(e) => {
+            report(e.to_string());
+            return 2;
+        }
+    };
+    if args.check {
+        return match run::check_initial_state(&setup) {
+            Ok(summary) => {
+                if domain.is_root() {
+                    println!("{}: ok: {summary}", args.scene);
+                }
+                0
+            }
+            Err(e) => {
+                report(e.in_file(&args.scene).to_string());
+                2
+            }
+        };
+    }
+    let output = PathBuf::from(args.output.clone().unwrap_or_else(|| setup.scene.output.dir.clone()));
+    match run::run_scene(&setup, domain, &output) {
+        Ok(_) => 0,
+        Err(RunError::Scene(e)) => {
+            report(e.in_file(&args.scene).to_string());
+            2
+        }
+        Err(RunError::Unstable(m)) => {
+            report(format!("{}: {m}", args.scene));
+            3
+        }
+        Err(RunError::Io(m)) => {
+            report(m);
+            1
+        }
+    }
+}
+
+fn main() {
+    let raw: Vec<String> = std::env::args().skip(1).collect();
+    let code = {
+        let Some(universe) = mpi::initialize() else {
+            eprintln!("error: MPI could not be initialised");
+            std::process::exit(1);
+        };
+        let domain = Domain::new(universe.world());
+        init_logger(domain.rank);
+        real_main(&domain, &raw)
+        // The universe is dropped here: MPI_Finalize before exit.
+    };
+    std::process::exit(code);
+}

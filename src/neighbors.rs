@@ -1,0 +1,212 @@
+//! Cell lists on a GLOBAL grid with a canonical neighbour order.
+//!
+//! The determinism contract (architecture.md) needs every rank to visit the
+//! neighbours of a particle in the same order whatever the decomposition:
+//! cells of a grid anchored at a global origin are visited in a fixed stencil
+//! order, and particles inside a cell in global-id order. The order therefore
+//! depends only on the global particle set, never on storage order or ranks.
+//!
+//! For each owned fluid particle the list holds, in that order, first the fluid
+//! neighbours inside the short radius h, then the fluid neighbours in
+//! h <= r < H (only when a long-range effect is on), and separately the wall
+//! particles inside the wall core radius.
+
+use crate::particles::{Kind, Particles};
+use nalgebra::SVector;
+
+/// Interaction radii the active effects need.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cutoffs {
+    /// Short kernel support h.
+    pub short: f64,
+    /// Long kernel support H, or None when no effect needs it.
+    pub long: Option<f64>,
+    /// Wall core radius sigma, or None without a wall.
+    pub wall: Option<f64>,
+}
+
+impl Cutoffs {
+    /// The largest radius: cell size and halo width.
+    pub fn max(&self) -> f64 {
+        let mut r = self.short;
+        if let Some(l) = self.long {
+            r = r.max(l);
+        }
+        if let Some(w) = self.wall {
+            r = r.max(w);
+        }
+        r
+    }
+}
+
+/// Neighbour lists in compressed rows, indexed by owned particle index.
+#[derive(Clone, Debug, Default)]
+pub struct NeighborList {
+    /// Row start of particle i in `fluid`; row i is `fluid[start[i]..start[i+1]]`.
+    pub start: Vec<u32>,
+    /// End of the short part of row i (`fluid[start[i]..short_end[i]]` has r < h).
+    pub short_end: Vec<u32>,
+    pub fluid: Vec<u32>,
+    pub wall_start: Vec<u32>,
+    pub wall: Vec<u32>,
+    /// Number of (i, j) entries visited, for performance reports.
+    pub pairs: u64,
+}
+
+impl NeighborList {
+    /// Fluid neighbours with r < h.
+    #[inline]
+    pub fn short(&self, i: usize) -> &[u32] {
+        &self.fluid[self.start[i] as usize..self.short_end[i] as usize]
+    }
+
+    /// All fluid neighbours (r < H, or r < h without long-range effects);
+    /// the short ones come first.
+    #[inline]
+    pub fn all(&self, i: usize) -> &[u32] {
+        &self.fluid[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+
+    /// Wall particles within the wall core radius.
+    #[inline]
+    pub fn walls(&self, i: usize) -> &[u32] {
+        &self.wall[self.wall_start[i] as usize..self.wall_start[i + 1] as usize]
+    }
+}
+
+/// Integer cell coordinates of a position on the global grid.
+#[inline]
+fn cell_of<const D: usize>(x: &SVector<f64, D>, origin: &SVector<f64, D>, inv_cell: f64) -> [i64; D] {
+    let mut c = [0i64; D];
+    for d in 0..D {
+        c[d] = ((x[d] - origin[d]) * inv_cell).floor() as i64;
+    }
+    c
+}
+
+/// Build the lists for all owned fluid particles, searching owned + ghosts.
+///
+/// `origin` is the global grid anchor (the domain's lower corner) so that every
+/// rank uses the same cells.
+pub fn build<const D: usize>(
+    particles: &Particles<D>,
+    cutoffs: &Cutoffs,
+    origin: &SVector<f64, D>,
+) -> NeighborList {
+    let n_all = particles.len();
+    let n_owned = particles.n_owned;
+    let cell = cutoffs.max();
+    let inv_cell = 1.0 / cell;
+
+    // Cell coordinates and their bounding box.
+    let cells: Vec<[i64; D]> = particles.position.iter().map(|x| cell_of(x, origin, inv_cell)).collect();
+    let mut lo = [i64::MAX; D];
+    let mut hi = [i64::MIN; D];
+    for c in &cells {
+        for d in 0..D {
+            lo[d] = lo[d].min(c[d]);
+            hi[d] = hi[d].max(c[d]);
+        }
+    }
+    // Linear key with one padding cell on each side, so stencil keys never wrap.
+    let mut extent = [0u64; D];
+    for d in 0..D {
+        extent[d] = if n_all == 0 { 1 } else { (hi[d] - lo[d] + 3) as u64 };
+    }
+    let key_of = |c: &[i64; D]| -> u64 {
+        let mut key = 0u64;
+        for d in (0..D).rev() {
+            key = key * extent[d] + (c[d] - lo[d] + 1) as u64;
+        }
+        key
+    };
+
+    // Sort by (cell key, global id): the canonical order inside each cell.
+    let mut order: Vec<(u64, u64, u32)> =
+        (0..n_all).map(|k| (key_of(&cells[k]), particles.id[k], k as u32)).collect();
+    order.sort_unstable();
+    let sorted_keys: Vec<u64> = order.iter().map(|o| o.0).collect();
+    let range_of = |key: u64| -> (usize, usize) {
+        let a = sorted_keys.partition_point(|&k| k < key);
+        let b = sorted_keys.partition_point(|&k| k <= key);
+        (a, b)
+    };
+
+    // Stencil offsets in fixed order (last axis slowest), 3^D cells.
+    let stencil: Vec<[i64; D]> = {
+        let mut out = Vec::new();
+        let count = 3usize.pow(D as u32);
+        for s in 0..count {
+            let mut off = [0i64; D];
+            let mut rest = s;
+            for o in off.iter_mut() {
+                *o = (rest % 3) as i64 - 1;
+                rest /= 3;
+            }
+            out.push(off);
+        }
+        out
+    };
+
+    let h2 = cutoffs.short * cutoffs.short;
+    let long2 = cutoffs.long.map(|l| l * l);
+    let wall2 = cutoffs.wall.map(|w| w * w);
+
+    let mut list = NeighborList {
+        start: vec![0; n_owned + 1],
+        short_end: vec![0; n_owned],
+        wall_start: vec![0; n_owned + 1],
+        ..Default::default()
+    };
+    // Rows are filled in owned index order so that row i belongs to particle i.
+    let mut long_scratch: Vec<u32> = Vec::new();
+    for i in 0..n_owned {
+        list.start[i] = list.fluid.len() as u32;
+        list.wall_start[i] = list.wall.len() as u32;
+        if particles.kind[i] != Kind::Fluid {
+            list.short_end[i] = list.fluid.len() as u32;
+            continue;
+        }
+        let xi = particles.position[i];
+        let ci = cells[i];
+        long_scratch.clear();
+        for off in &stencil {
+            let mut c = ci;
+            for d in 0..D {
+                c[d] += off[d];
+            }
+            let (a, b) = range_of(key_of(&c));
+            for &(_, _, j) in &order[a..b] {
+                let j = j as usize;
+                if j == i {
+                    continue;
+                }
+                let r2 = (particles.position[j] - xi).norm_squared();
+                match particles.kind[j] {
+                    Kind::Fluid => {
+                        if r2 < h2 {
+                            list.fluid.push(j as u32);
+                        } else if let Some(l2) = long2 {
+                            if r2 < l2 {
+                                long_scratch.push(j as u32);
+                            }
+                        }
+                    }
+                    Kind::Wall => {
+                        if let Some(w2) = wall2 {
+                            if r2 < w2 {
+                                list.wall.push(j as u32);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        list.short_end[i] = list.fluid.len() as u32;
+        list.fluid.extend_from_slice(&long_scratch);
+    }
+    list.start[n_owned] = list.fluid.len() as u32;
+    list.wall_start[n_owned] = list.wall.len() as u32;
+    list.pairs = (list.fluid.len() + list.wall.len()) as u64;
+    list
+}

@@ -1,0 +1,259 @@
+//! The physics pipeline: one file per effect, each a small set of pure pair
+//! functions, assembled once from the scene. An effect that is off is `None`
+//! here: its pass, its fields and its exchange are never built.
+//!
+//! Physics never calls MPI. Every function below reads owned + ghost fields
+//! and writes only into owned particle i (gather), visiting neighbours in the
+//! canonical order of `neighbors.rs`.
+
+pub mod anti_clumping;
+pub mod artificial_viscosity;
+pub mod attraction;
+pub mod conduction;
+pub mod core;
+pub mod eos;
+pub mod gravity;
+pub mod pressure;
+pub mod thermostat;
+pub mod viscosity;
+pub mod wall;
+
+use crate::kernel::Lucy;
+use crate::neighbors::{Cutoffs, NeighborList};
+use crate::particles::{Kind, Particles};
+use anti_clumping::AntiClumping;
+use artificial_viscosity::ArtificialViscosity;
+use attraction::Attraction;
+use conduction::Conduction;
+use eos::VdwEos;
+use gravity::Gravity;
+use nalgebra::{SMatrix, SVector};
+use thermostat::Thermostat;
+use viscosity::Viscosity;
+use wall::Wall;
+
+/// Which density enters the caloric EOS u = c_v T - a rho* (physics.md §3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CaloricDensity {
+    /// rho* = rho (short kernel): the paper and SPAC.
+    Short,
+    /// rho* = rhoL (long kernel): exact bookkeeping of the attraction's work.
+    Long,
+}
+
+/// The assembled pipeline of one scene.
+#[derive(Clone, Debug)]
+pub struct Physics<const D: usize> {
+    pub eos: VdwEos,
+    /// Specific heat c_v = (d/2) k.
+    pub heat_capacity: f64,
+    pub short: Lucy<D>,
+    /// The long kernel, present when the attraction or rho* = rhoL needs it.
+    pub long: Option<Lucy<D>>,
+    pub caloric_density: CaloricDensity,
+    pub attraction: Option<Attraction>,
+    pub viscosity: Option<Viscosity>,
+    pub artificial_viscosity: Option<ArtificialViscosity>,
+    pub anti_clumping: Option<AntiClumping>,
+    pub wall: Option<Wall>,
+    pub gravity: Option<Gravity>,
+    pub conduction: Option<Conduction>,
+    pub thermostat: Option<Thermostat>,
+}
+
+impl<const D: usize> Physics<D> {
+    /// Names of the effects that are on, as the scene spells their sections.
+    pub fn active_effects(&self) -> Vec<&'static str> {
+        let mut names = vec!["pressure"];
+        let flags = [
+            (self.attraction.is_some(), Attraction::NAME),
+            (self.viscosity.is_some(), Viscosity::NAME),
+            (self.artificial_viscosity.is_some(), ArtificialViscosity::NAME),
+            (self.anti_clumping.is_some(), AntiClumping::NAME),
+            (self.wall.is_some(), Wall::NAME),
+            (self.gravity.is_some(), Gravity::NAME),
+            (self.conduction.is_some(), Conduction::NAME),
+            (self.thermostat.is_some(), Thermostat::NAME),
+        ];
+        names.extend(flags.iter().filter(|f| f.0).map(|f| f.1));
+        names
+    }
+
+    /// Energy mode integrates u; isothermal mode holds T at the thermostat's T0.
+    pub fn energy_mode(&self) -> bool {
+        self.thermostat.is_none()
+    }
+
+    pub fn needs_long_density(&self) -> bool {
+        self.caloric_density == CaloricDensity::Long
+    }
+
+    pub fn cutoffs(&self) -> Cutoffs {
+        Cutoffs {
+            short: self.short.h,
+            long: if self.attraction.is_some() || self.needs_long_density() { self.long.map(|k| k.h) } else { None },
+            wall: self.wall.map(|w| w.core.range),
+        }
+    }
+
+    /// The caloric density rho* of particle i.
+    #[inline]
+    fn caloric_density_of(&self, p: &Particles<D>, i: usize) -> f64 {
+        match self.caloric_density {
+            CaloricDensity::Short => p.density[i],
+            CaloricDensity::Long => p.density_long[i],
+        }
+    }
+
+    /// u = c_v T - a rho*, the internal energy of a particle at temperature T.
+    pub fn internal_energy_at(&self, temperature: f64, rho_star: f64) -> f64 {
+        self.heat_capacity * temperature - self.eos.a * rho_star
+    }
+
+    /// Pass 1 over owned fluid particles: densities, velocity gradient,
+    /// temperature and the pressure (tensor) divided by rho^2.
+    ///
+    /// In isothermal mode T = T0 and u is derived from it; in energy mode
+    /// T = (u + a rho*) / c_v from the evolved u.
+    pub fn density_pass(&self, p: &mut Particles<D>, nl: &NeighborList) {
+        let need_long = self.needs_long_density();
+        for i in 0..p.n_owned {
+            if p.kind[i] != Kind::Fluid {
+                continue;
+            }
+            let xi = p.position[i];
+            let mut rho = p.mass[i] * self.short.w0();
+            for &j in nl.short(i) {
+                let j = j as usize;
+                rho += p.mass[j] * self.short.w((xi - p.position[j]).norm());
+            }
+            p.density[i] = rho;
+            if need_long {
+                let long = self.long.expect("long kernel exists when rho* = rhoL");
+                let mut rho_long = p.mass[i] * long.w0();
+                for &j in nl.all(i) {
+                    let j = j as usize;
+                    rho_long += p.mass[j] * long.w((xi - p.position[j]).norm());
+                }
+                p.density_long[i] = rho_long;
+            }
+            let rho_star = self.caloric_density_of(p, i);
+            let temperature = match self.thermostat {
+                Some(t) => {
+                    p.internal_energy[i] = self.internal_energy_at(t.temperature, rho_star);
+                    t.temperature
+                }
+                None => (p.internal_energy[i] + self.eos.a * rho_star) / self.heat_capacity,
+            };
+            p.temperature[i] = temperature;
+            let p_s = self.eos.repulsive_pressure(rho, temperature);
+            p.pressure[i] = p_s;
+            let inv_rho2 = 1.0 / (rho * rho);
+            p.pressure_over_rho2[i] = p_s * inv_rho2;
+            if let Some(visc) = &self.viscosity {
+                let vi = p.velocity[i];
+                let mut grad_v = SMatrix::<f64, D, D>::zeros();
+                for &j in nl.short(i) {
+                    let j = j as usize;
+                    let x_ij = xi - p.position[j];
+                    let grad_w = x_ij * self.short.dwdr_over_r(x_ij.norm());
+                    grad_v += Viscosity::gradient_pair(p.mass[j], &(p.velocity[j] - vi), &grad_w);
+                }
+                grad_v /= rho;
+                p.stress_over_rho2[i] = visc.pressure_tensor(p_s, &grad_v) * inv_rho2;
+            }
+        }
+    }
+
+    /// Pass 2 (only with conduction): the heat flux Q_i / rho_i^2.
+    pub fn heat_flux_pass(&self, p: &mut Particles<D>, nl: &NeighborList) {
+        let Some(cond) = &self.conduction else { return };
+        for i in 0..p.n_owned {
+            if p.kind[i] != Kind::Fluid {
+                continue;
+            }
+            let xi = p.position[i];
+            let mut q = SVector::<f64, D>::zeros();
+            for &j in nl.short(i) {
+                let j = j as usize;
+                let x_ij = xi - p.position[j];
+                let grad_w = x_ij * self.short.dwdr_over_r(x_ij.norm());
+                q += Conduction::flux_pair(p.mass[j], p.density[i], p.density[j], p.temperature[i], p.temperature[j], &grad_w);
+            }
+            let rho = p.density[i];
+            p.heat_flux_over_rho2[i] = q * (-cond.kappa / (rho * rho));
+        }
+    }
+
+    /// Pass 3: accelerations and du/dt of owned fluid particles from every
+    /// active effect. Wall particles get none (they are fixed).
+    pub fn force_pass(&self, p: &mut Particles<D>, nl: &NeighborList) {
+        let energy_mode = self.energy_mode();
+        let h = self.short.h;
+        for i in 0..p.n_owned {
+            if p.kind[i] != Kind::Fluid {
+                p.acceleration[i] = SVector::zeros();
+                p.energy_rate[i] = 0.0;
+                continue;
+            }
+            let xi = p.position[i];
+            let vi = p.velocity[i];
+            let mut acc = SVector::<f64, D>::zeros();
+            let mut du = 0.0;
+            // Short range: pressure, viscous stress, beta viscosity, conduction, anti-clumping.
+            for &j in nl.short(i) {
+                let j = j as usize;
+                let x_ij = xi - p.position[j];
+                let r2 = x_ij.norm_squared();
+                let grad_w = x_ij * self.short.dwdr_over_r(r2.sqrt());
+                let v_ij = vi - p.velocity[j];
+                let pi_ij = match &self.artificial_viscosity {
+                    Some(av) => av.pair(h, &v_ij, &x_ij, r2, p.density[i], p.density[j]),
+                    None => 0.0,
+                };
+                let (a_pair, du_pair) = if self.viscosity.is_some() {
+                    pressure::tensor_pair(&p.stress_over_rho2[i], &p.stress_over_rho2[j], pi_ij, &v_ij, &grad_w)
+                } else {
+                    pressure::isotropic_pair(p.pressure_over_rho2[i], p.pressure_over_rho2[j], pi_ij, &v_ij, &grad_w)
+                };
+                let m_j = p.mass[j];
+                acc += a_pair * m_j;
+                if energy_mode {
+                    du += du_pair * m_j;
+                    if self.conduction.is_some() {
+                        du += m_j * Conduction::heating_pair(&p.heat_flux_over_rho2[i], &p.heat_flux_over_rho2[j], &grad_w);
+                    }
+                }
+                if let Some(ac) = &self.anti_clumping {
+                    acc += ac.core.force(&x_ij, r2) / p.mass[i];
+                }
+            }
+            // Long range: the attraction over every neighbour inside H.
+            if let (Some(attr), Some(long)) = (&self.attraction, &self.long) {
+                for &j in nl.all(i) {
+                    let j = j as usize;
+                    let x_ij = xi - p.position[j];
+                    let grad_w = x_ij * long.dwdr_over_r(x_ij.norm());
+                    let v_ij = vi - p.velocity[j];
+                    let (a_pair, du_pair) = attr.pair(&v_ij, &grad_w);
+                    let m_j = p.mass[j];
+                    acc += a_pair * m_j;
+                    if energy_mode {
+                        du += du_pair * m_j;
+                    }
+                }
+            }
+            if let Some(wall) = &self.wall {
+                for &j in nl.walls(i) {
+                    let x_ij = xi - p.position[j as usize];
+                    acc += wall.core.force(&x_ij, x_ij.norm_squared()) / p.mass[i];
+                }
+            }
+            if let Some(g) = &self.gravity {
+                acc[1] -= g.g;
+            }
+            p.acceleration[i] = acc;
+            p.energy_rate[i] = du;
+        }
+    }
+}

@@ -1,0 +1,655 @@
+//! The driver: builds the physics and the particles from a scene, runs the
+//! kick-drift-kick loop, writes snapshots and diagnostics, and stops cleanly
+//! (keeping the last good state) when the state goes bad.
+
+use crate::diagnostics::{self, Diagnostics};
+use crate::domain::Domain;
+use crate::integrate;
+use crate::io::csv::CsvWriter;
+use crate::io::snapshot::{self, SnapshotMeta};
+use crate::kernel::Lucy;
+use crate::neighbors::{self, NeighborList};
+use crate::particles::{Kind, OwnedState, Particles};
+use crate::physics::anti_clumping::AntiClumping;
+use crate::physics::artificial_viscosity::ArtificialViscosity;
+use crate::physics::attraction::Attraction;
+use crate::physics::conduction::Conduction;
+use crate::physics::core::HooverCore;
+use crate::physics::eos::VdwEos;
+use crate::physics::gravity::Gravity;
+use crate::physics::thermostat::Thermostat;
+use crate::physics::viscosity::Viscosity;
+use crate::physics::wall::Wall;
+use crate::physics::{CaloricDensity, Physics};
+use crate::scene::init::{centroid, drop_lattice, extent};
+use crate::scene::schema::{BarrierCheck, CaloricDensityChoice, Placement, Scene, TimeStepMode};
+use crate::scene::validate::Setup;
+use crate::scene::wall::{wall_barrier, wall_bottom, wall_particles};
+use crate::scene::SceneError;
+use nalgebra::SVector;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Why a run ended early.
+#[derive(Debug)]
+pub enum RunError {
+    /// Bad input found while building the initial state (exit 2).
+    Scene(SceneError),
+    /// The state went bad (exit 3); the last good snapshot was written.
+    Unstable(String),
+    /// Output could not be written (exit 1).
+    Io(String),
+}
+
+/// A state check that failed: which particle, which step, which quantity.
+#[derive(Clone, Debug)]
+pub struct StateFailure {
+    pub step: u64,
+    pub particle: u64,
+    pub quantity: &'static str,
+    pub detail: String,
+}
+
+/// Build the physics pipeline from the scene: `None` for every effect it does not name.
+pub fn build_physics<const D: usize>(scene: &Scene, rho_liquid: f64) -> Physics<D> {
+    let m = &scene.material;
+    let eos = VdwEos { a: m.a, b: m.b, k: m.k };
+    let caloric_density = match m.caloric_density {
+        CaloricDensityChoice::Short => CaloricDensity::Short,
+        CaloricDensityChoice::Long => CaloricDensity::Long,
+    };
+    let needs_long = scene.attraction.is_some() || caloric_density == CaloricDensity::Long;
+    Physics {
+        eos,
+        heat_capacity: 0.5 * D as f64 * m.k,
+        short: Lucy::new(m.h),
+        long: needs_long.then(|| Lucy::new(m.h_long())),
+        caloric_density,
+        attraction: scene.attraction.as_ref().map(|_| Attraction { a: m.a }),
+        viscosity: scene.viscosity.as_ref().map(|v| Viscosity {
+            shear: v.shear.unwrap_or_else(|| v.kinematic.unwrap_or(0.0) * rho_liquid),
+            bulk: v.bulk,
+        }),
+        artificial_viscosity: scene.artificial_viscosity.as_ref().map(|a| ArtificialViscosity { beta: a.beta }),
+        anti_clumping: scene
+            .anti_clumping
+            .as_ref()
+            .map(|a| AntiClumping { core: HooverCore { strength: a.strength, range: a.range } }),
+        wall: scene.wall.as_ref().map(|w| Wall { core: HooverCore { strength: w.strength, range: w.range } }),
+        gravity: scene.gravity.as_ref().map(|g| Gravity { g: g.g() }),
+        conduction: scene.conduction.as_ref().map(|c| Conduction { kappa: c.kappa }),
+        thermostat: scene
+            .thermostat
+            .as_ref()
+            .map(|t| Thermostat { temperature: t.temperature.unwrap_or(m.temperature) }),
+    }
+}
+
+/// The state of one running simulation on this rank.
+pub struct Simulation<'d, const D: usize> {
+    pub physics: Physics<D>,
+    pub particles: Particles<D>,
+    pub domain: &'d Domain,
+    pub neighbors: NeighborList,
+    /// Anchor of the global cell grid.
+    pub origin: SVector<f64, D>,
+    /// Fluid particles must stay inside [box_min, box_max].
+    pub box_min: SVector<f64, D>,
+    pub box_max: SVector<f64, D>,
+    /// Height of the wall's bottom row: fluid below it is behind the wall.
+    pub wall_bottom: Option<f64>,
+    pub time: f64,
+    pub step: u64,
+    pub dt: f64,
+    pub cfl: f64,
+    pub adaptive: bool,
+    pub dt_max: f64,
+    /// Neighbour pairs visited, summed over the run (for the performance report).
+    pub pairs_visited: u64,
+}
+
+impl<'d, const D: usize> Simulation<'d, D> {
+    /// Set up and evaluate the forces of the initial state.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        physics: Physics<D>,
+        mut particles: Particles<D>,
+        domain: &'d Domain,
+        box_min: SVector<f64, D>,
+        box_max: SVector<f64, D>,
+        wall_bottom: Option<f64>,
+        dt: f64,
+        cfl: f64,
+        adaptive: bool,
+        dt_max: f64,
+    ) -> Self {
+        particles.resize_derived(physics.needs_long_density(), physics.viscosity.is_some(), physics.conduction.is_some());
+        let mut sim = Self {
+            physics,
+            particles,
+            domain,
+            neighbors: NeighborList::default(),
+            origin: box_min,
+            box_min,
+            box_max,
+            wall_bottom,
+            time: 0.0,
+            step: 0,
+            dt,
+            cfl,
+            adaptive,
+            dt_max,
+            pairs_visited: 0,
+        };
+        sim.evaluate_forces();
+        if adaptive {
+            sim.dt = sim.dt.min(sim.stable_dt());
+        }
+        sim
+    }
+
+    /// Neighbour search and the passes of one force evaluation.
+    pub fn evaluate_forces(&mut self) {
+        self.domain.exchange_halo();
+        self.neighbors = neighbors::build(&self.particles, &self.physics.cutoffs(), &self.origin);
+        self.pairs_visited += self.neighbors.pairs;
+        self.physics.density_pass(&mut self.particles, &self.neighbors);
+        self.physics.heat_flux_pass(&mut self.particles, &self.neighbors);
+        self.physics.force_pass(&mut self.particles, &self.neighbors);
+    }
+
+    /// The global stable step, capped by dt_max.
+    pub fn stable_dt(&self) -> f64 {
+        let local = integrate::step_limit(&self.particles, &self.physics, self.cfl);
+        self.domain.global_min(local).min(self.dt_max)
+    }
+
+    /// One kick-drift-kick step of length `self.dt`. Forces are evaluated
+    /// with the predicted velocity v_{n+1/2} + dt/2 a_n (and u likewise), so
+    /// velocity-dependent terms see a second-order estimate of v_{n+1}.
+    pub fn step(&mut self) {
+        let dt = self.dt;
+        let energy_mode = self.physics.energy_mode();
+        integrate::kick(&mut self.particles, 0.5 * dt, energy_mode);
+        integrate::drift(&mut self.particles, dt);
+        self.domain.migrate();
+        let n = self.particles.n_owned;
+        let half_velocity = self.particles.velocity[..n].to_vec();
+        let half_energy = self.particles.internal_energy[..n].to_vec();
+        integrate::kick(&mut self.particles, 0.5 * dt, energy_mode);
+        self.evaluate_forces();
+        self.particles.velocity[..n].copy_from_slice(&half_velocity);
+        if energy_mode {
+            self.particles.internal_energy[..n].copy_from_slice(&half_energy);
+        }
+        integrate::kick(&mut self.particles, 0.5 * dt, energy_mode);
+        self.time += dt;
+        self.step += 1;
+        if self.adaptive {
+            self.dt = self.stable_dt();
+        }
+    }
+
+    /// The first bad particle of this rank, in id order, if any.
+    pub fn check_state(&self) -> Option<StateFailure> {
+        let p = &self.particles;
+        let pole = 0.99 * self.physics.eos.pole_density();
+        let mut worst: Option<StateFailure> = None;
+        for i in 0..p.n_owned {
+            if p.kind[i] != Kind::Fluid {
+                continue;
+            }
+            let fail = |quantity: &'static str, detail: String| StateFailure { step: self.step, particle: p.id[i], quantity, detail };
+            let x = p.position[i];
+            let found = if x.iter().chain(p.velocity[i].iter()).any(|v| !v.is_finite()) || !p.internal_energy[i].is_finite() {
+                Some(fail("position/velocity/internal_energy", "is not finite (NaN or infinite)".into()))
+            } else if !(p.density[i] < pole) {
+                Some(fail("density", format!("{:.6} reached 0.99/b = {pole:.4} (the vdW pole is at 1/b)", p.density[i])))
+            } else if (0..D).any(|d| x[d] < self.box_min[d] || x[d] > self.box_max[d]) {
+                Some(fail("position", format!("{:?} left the domain [{:?}, {:?}]", x.as_slice(), self.box_min.as_slice(), self.box_max.as_slice())))
+            } else if self.wall_bottom.is_some_and(|yb| x[1] < yb) {
+                Some(fail(
+                    "position",
+                    format!("y = {:.4} is behind the wall (bottom row at y = {:.4}): the wall leaked", x[1], self.wall_bottom.unwrap_or(0.0)),
+                ))
+            } else {
+                None
+            };
+            if let Some(f) = found {
+                if worst.as_ref().is_none_or(|w| f.particle < w.particle) {
+                    worst = Some(f);
+                }
+            }
+        }
+        worst
+    }
+}
+
+/// Relax one drop alone in vacuum: isothermal at T0, the scene's fluid effects
+/// without wall and gravity, fixed dt. Returns positions centred on the centroid.
+fn relax_drop<const D: usize>(
+    scene: &Scene,
+    physics: &Physics<D>,
+    points: Vec<SVector<f64, D>>,
+    steps: u64,
+    dt: f64,
+) -> Vec<SVector<f64, D>> {
+    let mut vacuum = physics.clone();
+    vacuum.wall = None;
+    vacuum.gravity = None;
+    vacuum.conduction = None;
+    vacuum.thermostat = Some(Thermostat { temperature: scene.material.temperature });
+    let mut p = Particles::<D>::default();
+    for (k, x) in points.iter().enumerate() {
+        p.push(k as u64, Kind::Fluid, 0, scene.material.mass, *x, SVector::zeros(), 0.0);
+    }
+    let (lo, hi) = bounding_box(&points);
+    let pad = SVector::<f64, D>::repeat(10.0 * physics.cutoffs().max() + (hi - lo).max());
+    // Relaxation runs redundantly in a serial domain: every rank gets the same drop.
+    let serial = Domain::serial();
+    let mut sim = Simulation::new(vacuum, p, &serial, lo - pad, hi + pad, None, dt, 0.25, false, f64::INFINITY);
+    for _ in 0..steps {
+        sim.step();
+    }
+    let x = sim.particles.position[..sim.particles.n_owned].to_vec();
+    let c = centroid(&x);
+    x.iter().map(|p| p - c).collect()
+}
+
+fn bounding_box<const D: usize>(points: &[SVector<f64, D>]) -> (SVector<f64, D>, SVector<f64, D>) {
+    let mut lo = SVector::<f64, D>::repeat(f64::INFINITY);
+    let mut hi = SVector::<f64, D>::repeat(f64::NEG_INFINITY);
+    for p in points {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    (lo, hi)
+}
+
+/// The initial particles of a scene: drops (relaxed and placed), then wall.
+/// Ids: drop 0's particles first, then drop 1's, ..., then the wall.
+pub fn initial_particles<const D: usize>(setup: &Setup, physics: &Physics<D>) -> Result<Particles<D>, SceneError> {
+    let scene = &setup.scene;
+    let mut drops: Vec<Vec<SVector<f64, D>>> = Vec::new();
+    let mut relaxed: HashMap<String, Vec<SVector<f64, D>>> = HashMap::new();
+    for (k, drop) in scene.drops.iter().enumerate() {
+        let mut points = drop_lattice::<D>(drop);
+        if let Some(relax) = &scene.relax {
+            // Equal drops relax to equal shapes: relax each kind once.
+            let key = format!("{:?}|{:?}|{:?}|{}", drop.shape, drop.n, drop.diameter, drop.spacing);
+            points = match relaxed.get(&key) {
+                Some(done) => done.clone(),
+                None => {
+                    log::info!("relaxing drop {k} ({} particles) for {} steps", points.len(), relax.steps);
+                    let done = relax_drop(scene, physics, points, relax.steps, relax.dt);
+                    relaxed.insert(key, done.clone());
+                    done
+                }
+            };
+        }
+        // Placement.
+        let center = SVector::<f64, D>::from_iterator(drop.center.iter().copied());
+        let shift = match drop.place {
+            Placement::Center => center - centroid(&points),
+            Placement::TouchPrevious => {
+                let previous = drops.last().expect("validated: touch_previous is not the first drop");
+                let gap = drop.gap.unwrap_or(drop.spacing);
+                let mut s = center - centroid(&points);
+                s[0] = extent(previous, 0).1 + gap - extent(&points, 0).0;
+                s
+            }
+            Placement::OnWall => {
+                let wall = scene.wall.as_ref().expect("validated: on_wall has a wall");
+                let gap = drop.gap.unwrap_or(wall.range);
+                let mut s = center - centroid(&points);
+                s[1] = wall.y + gap - extent(&points, 1).0;
+                s
+            }
+        };
+        drops.push(points.iter().map(|p| p + shift).collect());
+    }
+    let wall_points = scene.wall.as_ref().map(|w| wall_particles::<D>(w)).unwrap_or_default();
+    check_wall_overlap(scene, &drops, &wall_points)?;
+    check_barrier(scene, physics)?;
+
+    let mut particles = Particles::<D>::default();
+    let mut id = 0u64;
+    let temperature = scene.material.temperature;
+    for (k, (points, drop)) in drops.iter().zip(&scene.drops).enumerate() {
+        let v = drop.velocity.as_ref().map(|v| SVector::<f64, D>::from_iterator(v.iter().copied())).unwrap_or_else(SVector::zeros);
+        for x in points {
+            // u is set from T0 and the initial density after the first density pass.
+            particles.push(id, Kind::Fluid, k as i32, scene.material.mass, *x, v, f64::NAN);
+            id += 1;
+        }
+    }
+    for x in &wall_points {
+        particles.push(id, Kind::Wall, -1, scene.material.mass, *x, SVector::zeros(), 0.0);
+        id += 1;
+    }
+    let _ = temperature;
+    Ok(particles)
+}
+
+fn check_wall_overlap<const D: usize>(scene: &Scene, drops: &[Vec<SVector<f64, D>>], wall: &[SVector<f64, D>]) -> Result<(), SceneError> {
+    let Some(w) = &scene.wall else { return Ok(()) };
+    for (k, points) in drops.iter().enumerate() {
+        for x in points {
+            let below = x[1] < w.y + 1e-12;
+            let overlapping = wall.iter().any(|p| (p - x).norm() < w.range);
+            if below || overlapping {
+                return Err(SceneError::new(
+                    &format!("drop.{k}.center"),
+                    &format!(
+                        "drop {k} overlaps the wall: a particle at y = {:.3} is within the core range {} of the wall surface y = {}",
+                        x[1], w.range, w.y
+                    ),
+                    &format!("a placement whose lowest particle is at least wall.range = {} above wall.y (e.g. place = \"on_wall\")", w.range),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// physics.md §12 item 2: compare the wall's barrier with the largest kinetic
+/// energy per particle the scene can produce (initial speed plus the fall).
+fn check_barrier<const D: usize>(scene: &Scene, physics: &Physics<D>) -> Result<(), SceneError> {
+    let Some(w) = &scene.wall else { return Ok(()) };
+    let barrier = wall_barrier(D, w);
+    let g = physics.gravity.map(|g| g.g).unwrap_or(0.0);
+    let mut energy: f64 = 0.0;
+    for drop in &scene.drops {
+        let v2: f64 = drop.velocity.as_ref().map(|v| v.iter().map(|x| x * x).sum()).unwrap_or(0.0);
+        let height = (drop.center[1] - w.y).max(0.0);
+        energy = energy.max(0.5 * v2 + g * height);
+    }
+    let message = format!(
+        "the wall's barrier {barrier:.3} (summed core potential on the weakest path) is below the largest kinetic energy per particle {energy:.3}: the drop would pass through the wall"
+    );
+    let allowed = "a barrier above that energy: raise wall.strength (the barrier scales as strength/spacing), lower wall.spacing, or lower the speed; or wall.barrier_check = \"warn\" to run anyway";
+    if barrier < energy {
+        match w.barrier_check {
+            BarrierCheck::Refuse => return Err(SceneError::new("wall.strength", &message, allowed)),
+            BarrierCheck::Warn => log::warn!("{message}; running anyway (wall.barrier_check = \"warn\"); a leak stops the run"),
+        }
+    } else if barrier < 3.0 * energy {
+        log::warn!("wall barrier {barrier:.3} is less than 3x the largest kinetic energy per particle {energy:.3}: the whole drop pushes its bottom layer, the wall may leak");
+    } else {
+        log::info!("wall barrier {barrier:.3} against the largest kinetic energy per particle {energy:.3}");
+    }
+    Ok(())
+}
+
+/// What the run produced (for the command line and tests).
+pub struct RunSummary {
+    pub steps: u64,
+    pub time: f64,
+    pub output_dir: PathBuf,
+    pub last: Diagnostics,
+}
+
+/// Run a validated scene to its end in this domain, writing to `output_dir`.
+pub fn run_scene(setup: &Setup, domain: &Domain, output_dir: &Path) -> Result<RunSummary, RunError> {
+    match setup.scene.dimension {
+        2 => run_dimension::<2>(setup, domain, output_dir),
+        3 => run_dimension::<3>(setup, domain, output_dir),
+        d => Err(RunError::Scene(SceneError::new("dimension", &format!("{d} is not supported"), "2 or 3"))),
+    }
+}
+
+fn diagnostics_header(dimension: usize, has_units: bool) -> Vec<String> {
+    let mut h: Vec<String> = [
+        "step", "time", "dt", "kinetic_energy", "internal_energy", "potential_energy", "total_energy",
+        "spread_diameter", "apex_height", "max_density", "n_fluid", "com_x", "com_y",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    if dimension == 3 {
+        h.push("com_z".into());
+    }
+    if dimension == 2 {
+        h.push("shape_m4".into());
+    }
+    if has_units {
+        h.extend(["time_ms", "spread_diameter_mm", "apex_height_mm"].iter().map(|s| s.to_string()));
+    }
+    h
+}
+
+fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Path) -> Result<RunSummary, RunError> {
+    let scene = &setup.scene;
+    let physics = build_physics::<D>(scene, setup.rho_liquid);
+    if domain.is_root() {
+        log::info!("dimension {D}, {} rank(s); active effects: {}", domain.size, physics.active_effects().join(", "));
+        log::info!(
+            "mode: {}; liquid density at T0 = {:.4}; h = {}, H = {}",
+            if physics.energy_mode() { "energy (u integrated)" } else { "isothermal (thermostat)" },
+            setup.rho_liquid,
+            physics.short.h,
+            physics.long.map(|l| l.h).unwrap_or(f64::NAN)
+        );
+        if let Some(u) = &setup.units {
+            log::info!(
+                "units: 1 length = {:.4e} m, 1 time = {:.4e} s; We {:.3}, Re {:.2}, Bo {:.4}; reduced U {:.4}, g {:.5}, nu {:.5} (model gamma {})",
+                u.length, u.time, u.weber, u.reynolds, u.bond, u.speed, u.gravity, u.kinematic_viscosity, u.model_surface_tension
+            );
+        }
+    }
+    // Every rank builds the same initial state; with one slab rank 0 keeps it.
+    let all = initial_particles::<D>(setup, &physics).map_err(RunError::Scene)?;
+    let positions: Vec<SVector<f64, D>> = all.position.clone();
+    let (lo, hi) = bounding_box(&positions);
+    let (box_min, box_max) = match &scene.domain {
+        Some(b) => (SVector::from_iterator(b.min.iter().copied()), SVector::from_iterator(b.max.iter().copied())),
+        None => {
+            let pad = SVector::<f64, D>::repeat((10.0 * physics.cutoffs().max()).max((hi - lo).max()));
+            (lo - pad, hi + pad)
+        }
+    };
+    if let Some(k) = (0..all.len()).find(|&k| (0..D).any(|d| positions[k][d] < box_min[d] || positions[k][d] > box_max[d])) {
+        return Err(RunError::Scene(SceneError::new(
+            "domain",
+            &format!("particle {k} starts outside the domain box"),
+            "a domain.min/domain.max that contains every initial particle (or leave [domain] out)",
+        )));
+    }
+    let particles = if domain.owns_initial_particles() { all } else { Particles::default() };
+    let n_total = domain.global_sum_u64(particles.n_owned as u64);
+    let n_fluid_local = (0..particles.n_owned).filter(|&i| particles.is_fluid(i)).count() as u64;
+    let adaptive = scene.time.mode == TimeStepMode::Adaptive;
+    let wall_b = scene.wall.as_ref().map(wall_bottom);
+    let wall_top = scene.wall.as_ref().map(|w| w.y);
+    let mut sim = Simulation::new(
+        physics,
+        particles,
+        domain,
+        box_min,
+        box_max,
+        wall_b,
+        scene.time.dt,
+        scene.time.cfl,
+        adaptive,
+        scene.time.dt_max.unwrap_or(f64::INFINITY),
+    );
+    // Energy mode starts from u = c_v T0 - a rho* of the initial density.
+    if sim.physics.energy_mode() {
+        for i in 0..sim.particles.n_owned {
+            if sim.particles.is_fluid(i) {
+                let rho_star = match sim.physics.caloric_density {
+                    CaloricDensity::Short => sim.particles.density[i],
+                    CaloricDensity::Long => sim.particles.density_long[i],
+                };
+                sim.particles.internal_energy[i] = sim.physics.internal_energy_at(scene.material.temperature, rho_star);
+            }
+        }
+        sim.evaluate_forces();
+    }
+    if let Some(f) = sim.check_state() {
+        return Err(RunError::Scene(SceneError::new(
+            "drop",
+            &format!("the initial state is bad: particle {} {} {}", f.particle, f.quantity, f.detail),
+            "drops in the liquid window, away from the wall, inside the domain",
+        )));
+    }
+    if domain.any(false) {
+        unreachable!("no rank reported a failure");
+    }
+
+    // ---- only now is output written ----
+    let snapshots = output_dir.join("snapshots");
+    std::fs::create_dir_all(&snapshots).map_err(|e| RunError::Io(format!("{}: cannot create: {e}", snapshots.display())))?;
+    if domain.is_root() {
+        let resolved = toml::to_string(scene).map_err(|e| RunError::Io(format!("cannot serialise the scene: {e}")))?;
+        let header = "# Every value of the scene as dropmpi resolved it (defaults and [units] filled in).\n";
+        std::fs::write(output_dir.join("scene.toml"), format!("{header}{resolved}"))
+            .map_err(|e| RunError::Io(format!("{}: {e}", output_dir.join("scene.toml").display())))?;
+    }
+    let has_units = setup.units.is_some();
+    let mut csv = CsvWriter::create(&output_dir.join("diagnostics.csv"), &diagnostics_header(D, has_units), domain.is_root())
+        .map_err(|e| RunError::Io(format!("{}: {e}", output_dir.join("diagnostics.csv").display())))?;
+    let meta = |sim: &Simulation<D>| SnapshotMeta {
+        time: sim.time,
+        step: sim.step,
+        length_unit_m: setup.units.map(|u| u.length),
+        time_unit_s: setup.units.map(|u| u.time),
+    };
+    let write_snap = |sim: &Simulation<D>| -> Result<(), RunError> {
+        let path = snapshots.join(format!("snap_{:08}.h5", sim.step));
+        snapshot::write_snapshot(domain, &path, &sim.particles, &sim.physics, &meta(sim)).map_err(RunError::Io)
+    };
+    let write_row = |sim: &Simulation<D>, csv: &mut CsvWriter| -> Result<Diagnostics, RunError> {
+        let d = diagnostics::measure(domain, &sim.particles, &sim.physics, &sim.neighbors, wall_top);
+        let mut row = vec![
+            sim.step as f64, sim.time, sim.dt, d.kinetic_energy, d.internal_energy, d.potential_energy, d.total_energy,
+            d.spread_diameter, d.apex_height, d.max_density, d.n_fluid as f64,
+        ];
+        row.extend(&d.center_of_mass);
+        if D == 2 {
+            row.push(fourfold_of(sim));
+        }
+        if let Some(u) = &setup.units {
+            row.extend([sim.time * u.time * 1e3, d.spread_diameter * u.length * 1e3, d.apex_height * u.length * 1e3]);
+        }
+        csv.row(&row).map_err(|e| RunError::Io(format!("diagnostics.csv: {e}")))?;
+        Ok(d)
+    };
+
+    write_snap(&sim)?;
+    let mut last = write_row(&sim, &mut csv)?;
+    let steps_limit = scene.run.steps;
+    let end_time = scene.run.end_time;
+    let done = |sim: &Simulation<D>| match (steps_limit, end_time) {
+        (Some(n), _) => sim.step >= n,
+        (None, Some(t)) => sim.time >= t * (1.0 - 1e-12),
+        (None, None) => true,
+    };
+    if domain.is_root() {
+        log::info!("{n_total} particles ({} fluid); dt = {:.4e}; writing to {}", domain.global_sum_u64(n_fluid_local), sim.dt, output_dir.display());
+    }
+    let started = Instant::now();
+    let mut last_report = Instant::now();
+    let mut good: OwnedState<D> = sim.particles.owned_state();
+    let mut good_time = sim.time;
+    while !done(&sim) {
+        if let (None, Some(t)) = (steps_limit, end_time) {
+            // Land exactly on the end time.
+            sim.dt = sim.dt.min(t - sim.time);
+        }
+        sim.step();
+        let failure = sim.check_state();
+        if domain.any(failure.is_some()) {
+            return Err(stop_unstable(&mut sim, &good, good_time, failure, &write_snap, &mut csv));
+        }
+        good = sim.particles.owned_state();
+        good_time = sim.time;
+        let final_step = done(&sim);
+        if sim.step % scene.output.diagnostics_every == 0 || final_step {
+            last = write_row(&sim, &mut csv)?;
+        }
+        if sim.step % scene.output.snapshot_every == 0 || final_step {
+            write_snap(&sim)?;
+        }
+        if domain.is_root() && last_report.elapsed().as_secs_f64() > 10.0 {
+            last_report = Instant::now();
+            let rate = (sim.step as f64 * n_total as f64) / started.elapsed().as_secs_f64();
+            let progress = match (steps_limit, end_time) {
+                (Some(n), _) => sim.step as f64 / n as f64,
+                (_, Some(t)) => sim.time / t,
+                _ => 1.0,
+            };
+            let eta = started.elapsed().as_secs_f64() * (1.0 - progress) / progress.max(1e-9);
+            log::info!("step {} t = {:.4} dt = {:.3e} {:.3e} particle-steps/s, ETA {:.0} s", sim.step, sim.time, sim.dt, rate, eta);
+        }
+    }
+    csv.flush().map_err(|e| RunError::Io(format!("diagnostics.csv: {e}")))?;
+    let wall = started.elapsed().as_secs_f64();
+    let pairs = domain.global_sum_u64(sim.pairs_visited);
+    if domain.is_root() {
+        log::info!(
+            "done: {} steps to t = {:.5} in {:.2} s; {:.3e} particle-steps/s, {:.3e} neighbour pairs/s",
+            sim.step,
+            sim.time,
+            wall,
+            sim.step as f64 * n_total as f64 / wall.max(1e-12),
+            pairs as f64 / wall.max(1e-12)
+        );
+    }
+    Ok(RunSummary { steps: sim.step, time: sim.time, output_dir: output_dir.to_path_buf(), last })
+}
+
+/// m4 of the fluid of a 2D simulation (only rank 0's particles with one slab).
+fn fourfold_of<const D: usize>(sim: &Simulation<D>) -> f64 {
+    let p = &sim.particles;
+    let mut order: Vec<usize> = (0..p.n_owned).filter(|&i| p.is_fluid(i)).collect();
+    order.sort_unstable_by_key(|&i| p.id[i]);
+    let pts: Vec<[f64; 2]> = order.iter().map(|&i| [p.position[i][0], p.position[i][1]]).collect();
+    diagnostics::fourfold_mode(&pts)
+}
+
+/// The state went bad: restore the last good state, write it as a snapshot,
+/// and describe the failure.
+fn stop_unstable<const D: usize>(
+    sim: &mut Simulation<D>,
+    good: &OwnedState<D>,
+    good_time: f64,
+    failure: Option<StateFailure>,
+    write_snap: &dyn Fn(&Simulation<D>) -> Result<(), RunError>,
+    csv: &mut CsvWriter,
+) -> RunError {
+    let bad_step = sim.step;
+    sim.particles.restore(good);
+    sim.step -= 1;
+    sim.time = good_time;
+    sim.evaluate_forces();
+    let _ = csv.flush();
+    let saved = write_snap(sim);
+    let what = match failure {
+        Some(f) => format!("step {}: particle {}: {} {}", f.step, f.particle, f.quantity, f.detail),
+        None => format!("step {bad_step}: another rank found a bad particle"),
+    };
+    let kept = match saved {
+        Ok(()) => format!("last good state (step {}) written to snapshots/snap_{:08}.h5", sim.step, sim.step),
+        Err(RunError::Io(e)) => format!("could not write the last good state: {e}"),
+        Err(_) => "could not write the last good state".into(),
+    };
+    RunError::Unstable(format!("the run became unstable at {what}; {kept}"))
+}
+
+/// `dropmpi check`: build the physics and the unrelaxed initial particles,
+/// run the wall and overlap checks, but write nothing and run no step.
+pub fn check_initial_state(setup: &Setup) -> Result<String, SceneError> {
+    let mut unrelaxed = setup.clone();
+    unrelaxed.scene.relax = None;
+    let n = match setup.scene.dimension {
+        2 => initial_particles::<2>(&unrelaxed, &build_physics::<2>(&setup.scene, setup.rho_liquid))?.len(),
+        _ => initial_particles::<3>(&unrelaxed, &build_physics::<3>(&setup.scene, setup.rho_liquid))?.len(),
+    };
+    Ok(format!(
+        "{n} particles, {}D{}",
+        setup.scene.dimension,
+        if setup.scene.relax.is_some() { " (relaxation not run by check; overlap checked on the unrelaxed lattice)" } else { "" }
+    ))
+}

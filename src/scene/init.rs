@@ -1,0 +1,89 @@
+//! Initial geometry: lattice drops, placement, and their particle counts.
+
+use super::schema::{Drop, Shape};
+use crate::kernel::lucy_w;
+use nalgebra::SVector;
+
+/// Density sum rho = m sum_k W(|k| s, h) of an infinite square (cubic) lattice
+/// of spacing s, self term included (physics.md §11: 1.0024/s^2 at s 0.8, h 2.5).
+pub fn lattice_density(dimension: usize, spacing: f64, h: f64, mass: f64) -> f64 {
+    let reach = (h / spacing).ceil() as i64;
+    let mut sum = 0.0;
+    let w = |r: f64| if dimension == 2 { lucy_w::<2>(r, h) } else { lucy_w::<3>(r, h) };
+    let z_reach = if dimension == 3 { reach } else { 0 };
+    for kz in -z_reach..=z_reach {
+        for ky in -reach..=reach {
+            for kx in -reach..=reach {
+                let r = spacing * ((kx * kx + ky * ky + kz * kz) as f64).sqrt();
+                sum += w(r);
+            }
+        }
+    }
+    mass * sum
+}
+
+/// Lattice points of a drop, centred on the origin, in a fixed order (x
+/// fastest), so that global ids are reproducible.
+pub fn drop_lattice<const D: usize>(drop: &Drop) -> Vec<SVector<f64, D>> {
+    let s = drop.spacing;
+    let mut points = Vec::new();
+    match drop.shape {
+        Shape::Block => {
+            let n = drop.n.as_ref().expect("validated: a block has n");
+            let total: usize = n.iter().product();
+            for flat in 0..total {
+                let mut rest = flat;
+                let mut x = SVector::<f64, D>::zeros();
+                for d in 0..D {
+                    let k = rest % n[d];
+                    rest /= n[d];
+                    x[d] = (k as f64 - 0.5 * (n[d] as f64 - 1.0)) * s;
+                }
+                points.push(x);
+            }
+        }
+        Shape::Disk => {
+            let radius = 0.5 * drop.diameter.expect("validated: a disk has a diameter");
+            // Lattice points at half-integer offsets, symmetric about the centre.
+            let reach = (radius / s).ceil() as i64 + 1;
+            let side = (2 * reach) as usize;
+            let total = side.pow(D as u32);
+            for flat in 0..total {
+                let mut rest = flat;
+                let mut x = SVector::<f64, D>::zeros();
+                for d in 0..D {
+                    let k = (rest % side) as i64 - reach;
+                    rest /= side;
+                    x[d] = (k as f64 + 0.5) * s;
+                }
+                if x.norm() <= radius {
+                    points.push(x);
+                }
+            }
+        }
+    }
+    points
+}
+
+/// Number of particles of a drop (without generating it for blocks).
+pub fn drop_particle_count(dimension: usize, drop: &Drop) -> usize {
+    match (drop.shape, dimension) {
+        (Shape::Block, _) => drop.n.as_ref().map(|n| n.iter().product()).unwrap_or(0),
+        (Shape::Disk, 2) => drop_lattice::<2>(drop).len(),
+        (Shape::Disk, _) => drop_lattice::<3>(drop).len(),
+    }
+}
+
+/// Centre of mass of equal-mass points.
+pub fn centroid<const D: usize>(points: &[SVector<f64, D>]) -> SVector<f64, D> {
+    let mut c = SVector::<f64, D>::zeros();
+    for p in points {
+        c += p;
+    }
+    c / points.len().max(1) as f64
+}
+
+/// Smallest and largest coordinate of the points along `axis`.
+pub fn extent<const D: usize>(points: &[SVector<f64, D>], axis: usize) -> (f64, f64) {
+    points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[axis]), hi.max(p[axis])))
+}

@@ -1,0 +1,155 @@
+//! Scenes: the TOML schema, its validation, units, and the initial particles.
+//!
+//! Bad input never panics: every problem becomes one `SceneError` line naming
+//! the file, the key, what is wrong and what is allowed (exit code 2).
+
+pub mod init;
+pub mod schema;
+pub mod units;
+pub mod validate;
+pub mod wall;
+
+pub use schema::Scene;
+use std::fmt;
+
+/// A problem with a scene: which key, what is wrong, what is allowed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneError {
+    pub file: String,
+    pub key: String,
+    pub message: String,
+    pub allowed: String,
+}
+
+impl SceneError {
+    pub fn new(key: &str, message: &str, allowed: &str) -> Self {
+        Self { file: String::new(), key: key.into(), message: message.into(), allowed: allowed.into() }
+    }
+
+    pub fn in_file(mut self, file: &str) -> Self {
+        self.file = file.into();
+        self
+    }
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // One line, always: messages from the TOML parser may hold newlines.
+        let message = self.message.replace('\n', " ");
+        write!(f, "{}: {}: {}; allowed: {}", self.file, self.key, message.trim(), self.allowed)
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// Read, override and parse a scene file, then validate it.
+pub fn load(path: &str, overrides: &[String]) -> Result<validate::Setup, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        SceneError::new("(file)", &format!("cannot read the scene: {e}"), "a readable TOML scene file").in_file(path)
+    })?;
+    parse(&text, overrides).and_then(validate::validate).map_err(|e| e.in_file(path))
+}
+
+/// Parse scene text with `key.path=value` overrides applied (no validation).
+pub fn parse(text: &str, overrides: &[String]) -> Result<Scene, SceneError> {
+    if text.trim().is_empty() {
+        return Err(SceneError::new(
+            "(scene)",
+            "the scene is empty",
+            "a TOML scene with dimension, [output], [run] and at least one [[drop]]",
+        ));
+    }
+    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| toml_error(text, &e))?;
+    if overrides.is_empty() {
+        return toml::from_str(text).map_err(|e: toml::de::Error| toml_error(text, &e));
+    }
+    for assignment in overrides {
+        apply_override(&mut table, assignment)?;
+    }
+    let rewritten = toml::to_string(&table).map_err(|e| SceneError::new("--set", &e.to_string(), "TOML values"))?;
+    toml::from_str(&rewritten).map_err(|e: toml::de::Error| {
+        let mut err = toml_error(&rewritten, &e);
+        err.message.push_str(" (after --set)");
+        err
+    })
+}
+
+/// Turn a TOML/serde error into a SceneError whose key is the dotted path of
+/// the offending line (section header + key), found from the error's span.
+fn toml_error(text: &str, err: &toml::de::Error) -> SceneError {
+    let mut key = String::from("(scene)");
+    let mut line_no = 0;
+    if let Some(span) = err.span() {
+        let start = span.start.min(text.len());
+        line_no = text[..start].matches('\n').count() + 1;
+        let section = text[..start]
+            .lines()
+            .rev()
+            .map(str::trim)
+            .find(|l| l.starts_with('['))
+            .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+        let line = text[start..].lines().next().unwrap_or("");
+        let full_line = text[..start].rsplit('\n').next().unwrap_or("").to_string() + line;
+        let name = full_line.split('=').next().unwrap_or("").trim().trim_matches(|c| c == '[' || c == ']').trim();
+        key = match (section, full_line.contains('=')) {
+            (Some(s), true) => format!("{s}.{name}"),
+            (Some(s), false) => s,
+            (None, true) => name.to_string(),
+            (None, false) => key,
+        };
+    }
+    let message = if line_no > 0 { format!("line {line_no}: {}", err.message()) } else { err.message().to_string() };
+    SceneError::new(&key, &message, "the keys and types listed in docs/user-guide.md")
+}
+
+/// Apply one `a.b.c=value` override; a numeric segment indexes an array
+/// (e.g. `drop.0.velocity=[0,-2]`). The value is TOML, or else a bare string.
+fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), SceneError> {
+    let allowed = "key.path=value, e.g. --set time.dt=0.005 or --set drop.0.velocity=[0,-1.5]";
+    let (path, raw) = assignment
+        .split_once('=')
+        .ok_or_else(|| SceneError::new("--set", &format!("'{assignment}' has no '='"), allowed))?;
+    let value = match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").expect("the key v was just written"),
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
+    let segments: Vec<&str> = path.trim().split('.').collect();
+    if segments.iter().any(|s| s.is_empty()) {
+        return Err(SceneError::new("--set", &format!("'{path}' has an empty segment"), allowed));
+    }
+    let mut root = toml::Value::Table(std::mem::take(table));
+    let result = set_path(&mut root, &segments, value, path, allowed);
+    if let toml::Value::Table(t) = root {
+        *table = t;
+    }
+    result
+}
+
+fn set_path(node: &mut toml::Value, segments: &[&str], value: toml::Value, path: &str, allowed: &str) -> Result<(), SceneError> {
+    let (seg, rest) = (segments[0], &segments[1..]);
+    let child = match node {
+        toml::Value::Table(t) => {
+            if rest.is_empty() {
+                t.insert(seg.to_string(), value);
+                return Ok(());
+            }
+            t.entry(seg.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        }
+        toml::Value::Array(a) => {
+            let index: usize = seg
+                .parse()
+                .map_err(|_| SceneError::new("--set", &format!("'{seg}' in '{path}' is not an array index"), allowed))?;
+            let len = a.len();
+            let slot = a.get_mut(index).ok_or_else(|| {
+                SceneError::new("--set", &format!("index {index} in '{path}' is out of range (length {len})"), allowed)
+            })?;
+            if rest.is_empty() {
+                *slot = value;
+                return Ok(());
+            }
+            slot
+        }
+        _ => return Err(SceneError::new("--set", &format!("'{path}' goes through a value that is not a table"), allowed)),
+    };
+    set_path(child, rest, value, path, allowed)
+}

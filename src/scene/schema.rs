@@ -1,0 +1,370 @@
+//! The TOML scene schema. Every struct denies unknown fields; every default is
+//! a function here and is listed in docs/user-guide.md. `scene.toml` in the
+//! output directory is this struct serialised after defaults are filled in.
+
+use serde::{Deserialize, Serialize};
+
+fn default_snapshot_every() -> u64 {
+    1000
+}
+fn default_diagnostics_every() -> u64 {
+    10
+}
+fn default_a() -> f64 {
+    2.0
+}
+fn default_b() -> f64 {
+    0.5
+}
+fn default_one() -> f64 {
+    1.0
+}
+fn default_h() -> f64 {
+    2.5
+}
+fn default_temperature() -> f64 {
+    0.4
+}
+fn default_dt() -> f64 {
+    0.01
+}
+fn default_cfl() -> f64 {
+    0.25
+}
+fn default_spacing() -> f64 {
+    0.8
+}
+fn default_wall_strength() -> f64 {
+    1.5
+}
+fn default_wall_spacing() -> f64 {
+    0.4
+}
+fn default_rows() -> usize {
+    2
+}
+fn default_anti_clumping_range() -> f64 {
+    0.7
+}
+fn default_gravity() -> f64 {
+    0.01
+}
+fn default_liquid() -> String {
+    "water".into()
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// 2 or 3.
+    pub dimension: usize,
+    pub output: Output,
+    pub run: Run,
+    #[serde(default)]
+    pub time: TimeStep,
+    #[serde(default)]
+    pub material: Material,
+    pub domain: Option<DomainBox>,
+    pub relax: Option<Relax>,
+    #[serde(rename = "drop", default)]
+    pub drops: Vec<Drop>,
+    pub attraction: Option<AttractionSection>,
+    pub viscosity: Option<ViscositySection>,
+    pub artificial_viscosity: Option<ArtificialViscositySection>,
+    pub anti_clumping: Option<AntiClumpingSection>,
+    pub wall: Option<WallSection>,
+    pub gravity: Option<GravitySection>,
+    pub conduction: Option<ConductionSection>,
+    pub thermostat: Option<ThermostatSection>,
+    pub units: Option<Units>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// Output directory (relative to the working directory).
+    pub dir: String,
+    /// Steps between snapshots (the first and the last step are always written).
+    #[serde(default = "default_snapshot_every")]
+    pub snapshot_every: u64,
+    /// Steps between rows of diagnostics.csv.
+    #[serde(default = "default_diagnostics_every")]
+    pub diagnostics_every: u64,
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Run {
+    /// Number of steps; or give `end_time` (or `units.end`).
+    pub steps: Option<u64>,
+    /// End time in reduced units.
+    pub end_time: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TimeStepMode {
+    Fixed,
+    Adaptive,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeStep {
+    pub mode: TimeStepMode,
+    /// The fixed step, or the first step in adaptive mode.
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// Cap of the adaptive step (default: no cap beyond the stability limits).
+    pub dt_max: Option<f64>,
+    /// Courant number C of dt <= C h_e / (c + |v|max).
+    #[serde(default = "default_cfl")]
+    pub cfl: f64,
+}
+
+impl Default for TimeStep {
+    fn default() -> Self {
+        Self { mode: TimeStepMode::Adaptive, dt: default_dt(), dt_max: None, cfl: default_cfl() }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CaloricDensityChoice {
+    Short,
+    Long,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    #[serde(default = "default_a")]
+    pub a: f64,
+    #[serde(default = "default_b")]
+    pub b: f64,
+    #[serde(default = "default_one")]
+    pub k: f64,
+    /// Particle mass m.
+    #[serde(default = "default_one")]
+    pub mass: f64,
+    /// Short smoothing length h (kernel support).
+    #[serde(default = "default_h")]
+    pub h: f64,
+    /// Long smoothing length H of the attraction (default 2h).
+    pub h_long: Option<f64>,
+    /// Initial (and thermostat) temperature T0.
+    #[serde(default = "default_temperature")]
+    pub temperature: f64,
+    /// Density rho* of the caloric EOS u = c_v T - a rho*: "short" (paper) or "long".
+    #[serde(default = "default_caloric")]
+    pub caloric_density: CaloricDensityChoice,
+}
+
+fn default_caloric() -> CaloricDensityChoice {
+    CaloricDensityChoice::Short
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Self {
+            a: default_a(),
+            b: default_b(),
+            k: default_one(),
+            mass: default_one(),
+            h: default_h(),
+            h_long: None,
+            temperature: default_temperature(),
+            caloric_density: default_caloric(),
+        }
+    }
+}
+
+impl Material {
+    pub fn h_long(&self) -> f64 {
+        self.h_long.unwrap_or(2.0 * self.h)
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainBox {
+    /// Lower corner (D values). A fluid particle outside the box stops the run.
+    pub min: Vec<f64>,
+    /// Upper corner (D values).
+    pub max: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Relax {
+    /// Steps of relaxation of each drop alone in vacuum (isothermal at T0).
+    pub steps: u64,
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Shape {
+    /// A lattice block of n[0] x n[1] (x n[2]) particles.
+    Block,
+    /// Lattice points inside a disk (2D) or ball (3D) of the given diameter.
+    Disk,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Placement {
+    /// Centre of mass at `center`.
+    Center,
+    /// Left of nothing: right of the previous drop along x, `gap` between
+    /// the facing particles; y (and z) of the centre of mass from `center`.
+    TouchPrevious,
+    /// Above the wall: lowest particle `gap` above the wall's top row; x (and z) from `center`.
+    OnWall,
+}
+
+fn default_placement() -> Placement {
+    Placement::Center
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Drop {
+    pub shape: Shape,
+    /// Particles per axis (block only).
+    pub n: Option<Vec<usize>>,
+    /// Diameter in reduced units (disk only).
+    pub diameter: Option<f64>,
+    /// Square (cubic) lattice spacing.
+    #[serde(default = "default_spacing")]
+    pub spacing: f64,
+    /// Where the drop goes (D values); see `place`.
+    pub center: Vec<f64>,
+    /// Initial velocity (D values, default zero). With `[units]` the first
+    /// drop's velocity comes from the Weber-number match and must not be set.
+    pub velocity: Option<Vec<f64>>,
+    #[serde(default = "default_placement")]
+    pub place: Placement,
+    /// Gap for `touch_previous` (default: spacing) and `on_wall` (default: the wall's range).
+    pub gap: Option<f64>,
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AttractionSection {}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ViscositySection {
+    /// Shear viscosity eta; or give `kinematic`.
+    pub shear: Option<f64>,
+    /// Kinematic viscosity nu: eta = rho_liquid(T0) nu.
+    pub kinematic: Option<f64>,
+    /// Bulk viscosity eta_v (default 0).
+    #[serde(default)]
+    pub bulk: f64,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArtificialViscositySection {
+    #[serde(default = "default_one")]
+    pub beta: f64,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AntiClumpingSection {
+    #[serde(default = "default_wall_strength")]
+    pub strength: f64,
+    #[serde(default = "default_anti_clumping_range")]
+    pub range: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BarrierCheck {
+    /// Refuse a scene whose wall barrier is below the largest kinetic energy per particle.
+    Refuse,
+    /// Only warn (the run still stops if a particle gets behind the wall).
+    Warn,
+}
+
+fn default_barrier_check() -> BarrierCheck {
+    BarrierCheck::Refuse
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSection {
+    /// Core strength c_r.
+    #[serde(default = "default_wall_strength")]
+    pub strength: f64,
+    /// Core range sigma.
+    #[serde(default = "default_one")]
+    pub range: f64,
+    /// Spacing of the wall particles along a row, and between rows.
+    #[serde(default = "default_wall_spacing")]
+    pub spacing: f64,
+    /// Number of staggered rows.
+    #[serde(default = "default_rows")]
+    pub rows: usize,
+    /// Height of the top row (the wall surface).
+    #[serde(default)]
+    pub y: f64,
+    /// Extent along x: [min, max].
+    pub x: Vec<f64>,
+    /// Extent along z (3D only): [min, max].
+    pub z: Option<Vec<f64>>,
+    #[serde(default = "default_barrier_check")]
+    pub barrier_check: BarrierCheck,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GravitySection {
+    /// Acceleration along -y. With `[units]` it comes from the Bond-number match.
+    pub g: Option<f64>,
+}
+
+impl GravitySection {
+    pub fn g(&self) -> f64 {
+        self.g.unwrap_or_else(default_gravity)
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConductionSection {
+    #[serde(default = "default_one")]
+    pub kappa: f64,
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThermostatSection {
+    /// Held temperature (default: material.temperature).
+    pub temperature: Option<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Units {
+    /// The physical liquid whose properties are the defaults: "water".
+    #[serde(default = "default_liquid")]
+    pub liquid: String,
+    /// Physical quantities as "value unit" strings.
+    pub density: Option<String>,
+    pub surface_tension: Option<String>,
+    pub kinematic_viscosity: Option<String>,
+    pub gravity: Option<String>,
+    /// Diameter of the first drop, e.g. "2.8 mm".
+    pub diameter: String,
+    /// Impact speed of the first drop, e.g. "0.8 m/s".
+    pub speed: String,
+    /// Simulated time, e.g. "56 ms" (sets run.end_time).
+    pub end: Option<String>,
+    /// The model's surface tension in reduced units; default from the shipped table.
+    pub model_surface_tension: Option<f64>,
+}

@@ -1,0 +1,402 @@
+//! Scene validation: every check that can be made before any particle moves,
+//! each failing with one `SceneError` line. Also resolves `[units]` into
+//! reduced values, so that the resolved scene is self-contained.
+
+use super::init::{drop_particle_count, lattice_density};
+use super::schema::*;
+use super::units::{self, Quantity, UnitMap};
+use super::SceneError;
+use crate::physics::eos::VdwEos;
+
+/// A validated scene with its units resolved.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    pub scene: Scene,
+    pub units: Option<UnitMap>,
+    /// Density of the free liquid at T0 (zero pressure).
+    pub rho_liquid: f64,
+}
+
+fn err(key: &str, message: String, allowed: &str) -> SceneError {
+    SceneError::new(key, &message, allowed)
+}
+
+fn positive(key: &str, value: f64) -> Result<(), SceneError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(err(key, format!("{value} is not positive"), "a finite number > 0"))
+    }
+}
+
+fn non_negative(key: &str, value: f64) -> Result<(), SceneError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(err(key, format!("{value} is negative or not finite"), "a finite number >= 0"))
+    }
+}
+
+fn vector(key: &str, values: &[f64], dimension: usize) -> Result<(), SceneError> {
+    if values.len() != dimension {
+        return Err(err(key, format!("has {} values", values.len()), &format!("{dimension} numbers (one per axis)")));
+    }
+    if values.iter().any(|v| !v.is_finite()) {
+        return Err(err(key, "holds a value that is not finite".into(), "finite numbers"));
+    }
+    Ok(())
+}
+
+fn range_pair(key: &str, values: &[f64]) -> Result<(), SceneError> {
+    if values.len() != 2 || !(values[0] < values[1]) || values.iter().any(|v| !v.is_finite()) {
+        return Err(err(key, format!("{values:?} is not [min, max] with min < max"), "[min, max], finite, min < max"));
+    }
+    Ok(())
+}
+
+/// The spacings whose lattice density lies between the liquid spinodal and
+/// 0.99 of the pole: (smallest, largest) allowed spacing.
+pub fn liquid_spacing_window(dimension: usize, eos: &VdwEos, temperature: f64, h: f64, mass: f64) -> Option<(f64, f64)> {
+    let spinodal = eos.liquid_spinodal(temperature)?;
+    let pole = 0.99 * eos.pole_density();
+    let density = |s: f64| lattice_density(dimension, s, h, mass);
+    // The lattice density falls monotonically with spacing in this range.
+    let solve = |target: f64| {
+        let (mut lo, mut hi) = (0.05 * h, h);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if density(mid) > target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    Some((solve(pole), solve(spinodal)))
+}
+
+/// Check the scene and resolve its units.
+pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
+    let d = scene.dimension;
+    if d != 2 && d != 3 {
+        return Err(err("dimension", format!("{d} is not supported"), "2 or 3"));
+    }
+    // ---- output and run ----
+    if scene.output.dir.trim().is_empty() {
+        return Err(err("output.dir", "is empty".into(), "a directory path"));
+    }
+    if scene.output.snapshot_every == 0 {
+        return Err(err("output.snapshot_every", "is 0".into(), "a whole number >= 1"));
+    }
+    if scene.output.diagnostics_every == 0 {
+        return Err(err("output.diagnostics_every", "is 0".into(), "a whole number >= 1"));
+    }
+    // ---- material ----
+    let m = &scene.material;
+    for (key, v) in [("material.a", m.a), ("material.b", m.b), ("material.k", m.k), ("material.mass", m.mass), ("material.h", m.h)] {
+        positive(key, v)?;
+    }
+    let h_long = m.h_long();
+    if !(h_long > m.h) || !h_long.is_finite() {
+        return Err(err(
+            "material.h_long",
+            format!("H = {h_long} is not larger than h = {}", m.h),
+            "h_long > h (the paper uses H = 2h; H = h gives no stable drop)",
+        ));
+    }
+    let eos = VdwEos { a: m.a, b: m.b, k: m.k };
+    let t_c = eos.critical_temperature();
+    if !(m.temperature > 0.0 && m.temperature < t_c) {
+        return Err(err(
+            "material.temperature",
+            format!("T = {} is not below the critical temperature T_c = {t_c:.5}", m.temperature),
+            &format!("0 < T < {t_c:.5} (T_c = 8a/(27bk))"),
+        ));
+    }
+    let rho_liquid = eos.zero_pressure_liquid_density(m.temperature).ok_or_else(|| {
+        err(
+            "material.temperature",
+            format!("no liquid at zero pressure exists at T = {}", m.temperature),
+            "a temperature at which the vdW liquid is stable in vacuum (e.g. 0.3-0.6 for a = 2, b = 0.5)",
+        )
+    })?;
+    // ---- time ----
+    positive("time.dt", scene.time.dt)?;
+    if !(scene.time.cfl > 0.0 && scene.time.cfl <= 1.0) {
+        return Err(err("time.cfl", format!("{} is outside (0, 1]", scene.time.cfl), "0 < cfl <= 1 (default 0.25)"));
+    }
+    if let Some(cap) = scene.time.dt_max {
+        positive("time.dt_max", cap)?;
+    }
+    if let Some(relax) = &scene.relax {
+        positive("relax.dt", relax.dt)?;
+    }
+    // ---- effects ----
+    if let Some(v) = &scene.viscosity {
+        if v.shear.is_some() && v.kinematic.is_some() {
+            return Err(err("viscosity", "sets both shear and kinematic".into(), "one of viscosity.shear (eta) or viscosity.kinematic (nu)"));
+        }
+        if let Some(s) = v.shear {
+            non_negative("viscosity.shear", s)?;
+        }
+        if let Some(k) = v.kinematic {
+            non_negative("viscosity.kinematic", k)?;
+        }
+        non_negative("viscosity.bulk", v.bulk)?;
+    }
+    if let Some(av) = &scene.artificial_viscosity {
+        non_negative("artificial_viscosity.beta", av.beta)?;
+    }
+    if let Some(ac) = &scene.anti_clumping {
+        non_negative("anti_clumping.strength", ac.strength)?;
+        positive("anti_clumping.range", ac.range)?;
+        if ac.range > m.h {
+            return Err(err("anti_clumping.range", format!("{} is larger than h = {}", ac.range, m.h), "0 < range <= h"));
+        }
+    }
+    if let Some(c) = &scene.conduction {
+        non_negative("conduction.kappa", c.kappa)?;
+        if scene.thermostat.is_some() {
+            return Err(err(
+                "conduction",
+                "has no effect with [thermostat] (isothermal mode holds T fixed)".into(),
+                "[conduction] only in energy mode: remove [conduction] or [thermostat]",
+            ));
+        }
+    }
+    if let Some(t) = &scene.thermostat {
+        if let Some(temp) = t.temperature {
+            if !(temp > 0.0 && temp < t_c) {
+                return Err(err("thermostat.temperature", format!("T = {temp} is not in (0, T_c)"), &format!("0 < T < {t_c:.5}")));
+            }
+        }
+    }
+    if let Some(w) = &scene.wall {
+        positive("wall.strength", w.strength)?;
+        positive("wall.range", w.range)?;
+        positive("wall.spacing", w.spacing)?;
+        if w.rows == 0 {
+            return Err(err("wall.rows", "is 0".into(), "a whole number >= 1"));
+        }
+        range_pair("wall.x", &w.x)?;
+        match (&w.z, d) {
+            (Some(z), 3) => range_pair("wall.z", z)?,
+            (None, 3) => return Err(err("wall.z", "is missing in a 3D scene".into(), "[min, max] along z")),
+            (Some(_), _) => return Err(err("wall.z", "is given in a 2D scene".into(), "wall.z only when dimension = 3")),
+            (None, _) => {}
+        }
+        if !w.y.is_finite() {
+            return Err(err("wall.y", "is not finite".into(), "a finite number"));
+        }
+    }
+    if let Some(g) = &scene.gravity {
+        if let Some(gv) = g.g {
+            non_negative("gravity.g", gv)?;
+        }
+    }
+    if let Some(dom) = &scene.domain {
+        vector("domain.min", &dom.min, d)?;
+        vector("domain.max", &dom.max, d)?;
+        if dom.min.iter().zip(&dom.max).any(|(a, b)| !(a < b)) {
+            return Err(err("domain", "min is not below max on every axis".into(), "domain.min[k] < domain.max[k]"));
+        }
+    }
+    // ---- drops ----
+    if scene.drops.is_empty() {
+        return Err(err("drop", "no [[drop]] is given".into(), "at least one [[drop]] table"));
+    }
+    let window = liquid_spacing_window(d, &eos, m.temperature, m.h, m.mass);
+    for (k, drop) in scene.drops.iter().enumerate() {
+        let key = |name: &str| format!("drop.{k}.{name}");
+        vector(&key("center"), &drop.center, d)?;
+        if let Some(v) = &drop.velocity {
+            vector(&key("velocity"), v, d)?;
+        }
+        positive(&key("spacing"), drop.spacing)?;
+        if let Some((lo, hi)) = window {
+            if !(drop.spacing > lo && drop.spacing < hi) {
+                let rho = lattice_density(d, drop.spacing, m.h, m.mass);
+                return Err(err(
+                    &key("spacing"),
+                    format!("{} gives a lattice density {rho:.4} outside the liquid window", drop.spacing),
+                    &format!(
+                        "{lo:.4} < spacing < {hi:.4} at T = {}, h = {} (density between the spinodal {:.4} and 0.99/b)",
+                        m.temperature,
+                        m.h,
+                        eos.liquid_spinodal(m.temperature).unwrap_or(f64::NAN)
+                    ),
+                ));
+            }
+        }
+        match drop.shape {
+            Shape::Block => {
+                let n = drop.n.as_ref().ok_or_else(|| err(&key("n"), "is missing for a block".into(), &format!("{d} particle counts, e.g. n = [20, 20]")))?;
+                if n.len() != d || n.iter().any(|&c| c == 0) {
+                    return Err(err(&key("n"), format!("{n:?} is not {d} counts >= 1"), &format!("{d} whole numbers >= 1")));
+                }
+                if drop.diameter.is_some() {
+                    return Err(err(&key("diameter"), "is given for a block".into(), "diameter only with shape = \"disk\""));
+                }
+            }
+            Shape::Disk => {
+                let dia = drop.diameter.ok_or_else(|| err(&key("diameter"), "is missing for a disk".into(), "a diameter > spacing"))?;
+                if !(dia.is_finite() && dia > drop.spacing) {
+                    return Err(err(&key("diameter"), format!("{dia} is not larger than the spacing"), "a diameter > spacing"));
+                }
+                if drop.n.is_some() {
+                    return Err(err(&key("n"), "is given for a disk".into(), "n only with shape = \"block\""));
+                }
+            }
+        }
+        match drop.place {
+            Placement::OnWall if scene.wall.is_none() => {
+                return Err(err(&key("place"), "is \"on_wall\" but the scene has no [wall]".into(), "\"center\" or \"touch_previous\", or add [wall]"));
+            }
+            Placement::TouchPrevious if k == 0 => {
+                return Err(err(&key("place"), "is \"touch_previous\" on the first drop".into(), "\"center\" or \"on_wall\" for drop 0"));
+            }
+            _ => {}
+        }
+        if let Some(gap) = drop.gap {
+            non_negative(&key("gap"), gap)?;
+        }
+    }
+    // ---- units ----
+    let unit_map = match scene.units.clone() {
+        Some(u) => Some(resolve_units(&mut scene, &u, rho_liquid)?),
+        None => None,
+    };
+    // ---- run length ----
+    match (scene.run.steps, scene.run.end_time) {
+        (Some(_), Some(_)) => return Err(err("run", "sets both steps and end_time".into(), "one of run.steps, run.end_time (or units.end)")),
+        (None, None) => return Err(err("run", "sets neither steps nor end_time".into(), "one of run.steps, run.end_time (or units.end)")),
+        (None, Some(t)) => positive("run.end_time", t)?,
+        (Some(_), None) => {}
+    }
+    // ---- fixed time step against the stability limit ----
+    if scene.time.mode == TimeStepMode::Fixed {
+        let limit = initial_step_limit(&scene, &eos, rho_liquid);
+        if scene.time.dt > limit {
+            return Err(err(
+                "time.dt",
+                format!("fixed dt {} is above the stability limit {limit:.4} of the initial state", scene.time.dt),
+                &format!("dt <= {limit:.4}, or time.mode = \"adaptive\""),
+            ));
+        }
+    }
+    Ok(Setup { scene, units: unit_map, rho_liquid })
+}
+
+/// The time-step limit of physics.md §9 for the initial state, estimated from
+/// the densest of the lattice and the relaxed liquid, at rest plus the
+/// fastest drop: CFL and viscous limits.
+pub fn initial_step_limit(scene: &Scene, eos: &VdwEos, rho_liquid: f64) -> f64 {
+    let m = &scene.material;
+    let h_e = 0.5 * m.h;
+    let temperature = scene.thermostat.as_ref().and_then(|t| t.temperature).unwrap_or(m.temperature);
+    let mut c_max: f64 = eos.sound_speed_sq(rho_liquid, temperature).sqrt();
+    let mut v_max: f64 = 0.0;
+    for drop in &scene.drops {
+        let rho = lattice_density(scene.dimension, drop.spacing, m.h, m.mass);
+        c_max = c_max.max(eos.sound_speed_sq(rho, temperature).sqrt());
+        if let Some(v) = &drop.velocity {
+            v_max = v_max.max(v.iter().map(|x| x * x).sum::<f64>().sqrt());
+        }
+    }
+    let mut limit = scene.time.cfl * h_e / (c_max + v_max);
+    if let Some(visc) = &scene.viscosity {
+        let nu = visc.kinematic.unwrap_or_else(|| visc.shear.unwrap_or(0.0) / rho_liquid);
+        if nu > 0.0 {
+            limit = limit.min(0.125 * h_e * h_e / nu);
+        }
+    }
+    limit
+}
+
+/// A derived value may be given in the scene only if it equals the derived one.
+fn check_same(key: &str, given: Option<f64>, derived: f64) -> Result<(), SceneError> {
+    match given {
+        Some(v) if (v - derived).abs() > 1e-9 * derived.abs().max(1e-300) => Err(err(
+            key,
+            format!("is {v}, but [units] derives {derived:.12} from the dimensionless groups"),
+            "leave it out when [units] is given (or give exactly the derived value)",
+        )),
+        _ => Ok(()),
+    }
+}
+
+fn resolve_units(scene: &mut Scene, u: &Units, rho_liquid: f64) -> Result<UnitMap, SceneError> {
+    let (mut rho_p, mut gamma_p, mut nu_p) = units::liquid_properties(&u.liquid)
+        .ok_or_else(|| err("units.liquid", format!("'{}' is not a known liquid", u.liquid), "\"water\" (or give density, surface_tension and kinematic_viscosity)"))?;
+    if let Some(s) = &u.density {
+        rho_p = units::parse_quantity("units.density", s, Quantity::Density)?;
+    }
+    if let Some(s) = &u.surface_tension {
+        gamma_p = units::parse_quantity("units.surface_tension", s, Quantity::SurfaceTension)?;
+    }
+    if let Some(s) = &u.kinematic_viscosity {
+        nu_p = units::parse_quantity("units.kinematic_viscosity", s, Quantity::KinematicViscosity)?;
+    }
+    let g_p = match &u.gravity {
+        Some(s) => units::parse_quantity("units.gravity", s, Quantity::Acceleration)?,
+        None => 9.81,
+    };
+    let diameter_p = units::parse_quantity("units.diameter", &u.diameter, Quantity::Length)?;
+    let speed_p = units::parse_quantity("units.speed", &u.speed, Quantity::Speed)?;
+    let d = scene.dimension;
+    let m = &scene.material;
+    let gamma = match u.model_surface_tension {
+        Some(g) => {
+            positive("units.model_surface_tension", g)?;
+            g
+        }
+        None => units::model_surface_tension(d, m.temperature, m.h).ok_or_else(|| {
+            let known: Vec<String> = units::SURFACE_TENSION_TABLE.iter().map(|e| format!("(d {}, T {}, h {})", e.0, e.1, e.2)).collect();
+            err(
+                "units.model_surface_tension",
+                format!("no measured model surface tension for d = {d}, T = {}, h = {}", m.temperature, m.h),
+                &format!("a scene at one of {} or an explicit units.model_surface_tension", known.join(", ")),
+            )
+        })?,
+    };
+    // Reduced diameter of the first drop from its particle count and the liquid density.
+    let n = drop_particle_count(d, &scene.drops[0]) as f64;
+    let volume = n * m.mass / rho_liquid;
+    let reduced_diameter = if d == 2 {
+        2.0 * (volume / std::f64::consts::PI).sqrt()
+    } else {
+        2.0 * (3.0 * volume / (4.0 * std::f64::consts::PI)).cbrt()
+    };
+    let map = units::match_groups(diameter_p, speed_p, rho_p, gamma_p, nu_p, g_p, reduced_diameter, rho_liquid, gamma);
+    // Write the derived values into the scene (so scene.toml is complete).
+    let mut velocity = vec![0.0; d];
+    velocity[1] = -map.speed;
+    if let Some(v) = &scene.drops[0].velocity {
+        for (k, (&given, &derived)) in v.iter().zip(&velocity).enumerate() {
+            check_same(&format!("drop.0.velocity[{k}]"), Some(given), derived)?;
+        }
+    }
+    scene.drops[0].velocity = Some(velocity);
+    if let Some(g) = &mut scene.gravity {
+        check_same("gravity.g", g.g, map.gravity)?;
+        g.g = Some(map.gravity);
+    }
+    if let Some(v) = &mut scene.viscosity {
+        if v.shear.is_some() {
+            return Err(err("viscosity.shear", "is set, but [units] derives the viscosity from the Reynolds number".into(), "leave viscosity.shear out when [units] is given"));
+        }
+        check_same("viscosity.kinematic", v.kinematic, map.kinematic_viscosity)?;
+        v.kinematic = Some(map.kinematic_viscosity);
+    }
+    if let Some(end) = &u.end {
+        let end_s = units::parse_quantity("units.end", end, Quantity::Time)?;
+        let reduced_end = end_s / map.time;
+        if scene.run.steps.is_some() {
+            return Err(err("run.steps", "is set together with units.end".into(), "one of run.steps, run.end_time, units.end"));
+        }
+        check_same("run.end_time", scene.run.end_time, reduced_end)?;
+        scene.run.end_time = Some(reduced_end);
+    }
+    Ok(map)
+}

@@ -1,0 +1,88 @@
+//! Wall geometry (staggered rows of fixed particles, physics.md §8) and the
+//! barrier check of physics.md §12 item 2.
+
+use super::schema::WallSection;
+use crate::physics::core::HooverCore;
+use nalgebra::SVector;
+
+/// Positions of the wall particles: `rows` rows below the surface y, each
+/// offset by half a spacing from the one above (in x and z).
+pub fn wall_particles<const D: usize>(wall: &WallSection) -> Vec<SVector<f64, D>> {
+    let s = wall.spacing;
+    let count = |lo: f64, hi: f64| ((hi - lo) / s).floor() as usize + 1;
+    let nx = count(wall.x[0], wall.x[1]);
+    let nz = if D == 3 { wall.z.as_ref().map(|z| count(z[0], z[1])).unwrap_or(1) } else { 1 };
+    let mut out = Vec::with_capacity(wall.rows * nx * nz);
+    for row in 0..wall.rows {
+        let shift = if row % 2 == 1 { 0.5 * s } else { 0.0 };
+        for kz in 0..nz {
+            for kx in 0..nx {
+                let mut x = SVector::<f64, D>::zeros();
+                x[0] = wall.x[0] + kx as f64 * s + shift;
+                if x[0] > wall.x[1] {
+                    continue;
+                }
+                x[1] = wall.y - row as f64 * s;
+                if D == 3 {
+                    let z0 = wall.z.as_ref().map(|z| z[0]).unwrap_or(0.0);
+                    x[2] = z0 + kz as f64 * s + shift;
+                }
+                out.push(x);
+            }
+        }
+    }
+    out
+}
+
+/// The height of the wall's bottom row: a fluid particle below it is behind the wall.
+pub fn wall_bottom(wall: &WallSection) -> f64 {
+    wall.y - (wall.rows as f64 - 1.0) * wall.spacing
+}
+
+/// The wall's barrier: the summed core potential a single particle must climb
+/// to cross the wall, along the weakest normal path. For every lateral offset
+/// in one wall cell the maximum of the summed potential along the normal is
+/// found; the barrier is the smallest of those maxima.
+pub fn wall_barrier(dimension: usize, wall: &WallSection) -> f64 {
+    let core = HooverCore { strength: wall.strength, range: wall.range };
+    let s = wall.spacing;
+    // An infinite wall patch: enough columns around the origin to cover the core range.
+    let reach = (wall.range / s).ceil() as i64 + 2;
+    let mut patch: Vec<[f64; 3]> = Vec::new();
+    for row in 0..wall.rows {
+        let shift = if row % 2 == 1 { 0.5 * s } else { 0.0 };
+        let z_reach = if dimension == 3 { reach } else { 0 };
+        for kz in -z_reach..=z_reach {
+            for kx in -reach..=reach {
+                let z = if dimension == 3 { kz as f64 * s + shift } else { 0.0 };
+                patch.push([kx as f64 * s + shift, -(row as f64) * s, z]);
+            }
+        }
+    }
+    let samples = 16;
+    let y_top = wall.range;
+    let y_bottom = -(wall.rows as f64 - 1.0) * s - wall.range;
+    let y_steps = ((y_top - y_bottom) / 0.005).ceil() as usize;
+    let z_samples = if dimension == 3 { samples } else { 1 };
+    let mut barrier = f64::INFINITY;
+    for iz in 0..z_samples {
+        for ix in 0..samples {
+            let px = s * ix as f64 / samples as f64;
+            let pz = if dimension == 3 { s * iz as f64 / samples as f64 } else { 0.0 };
+            let mut peak: f64 = 0.0;
+            for iy in 0..=y_steps {
+                let py = y_bottom + (y_top - y_bottom) * iy as f64 / y_steps as f64;
+                let v: f64 = patch
+                    .iter()
+                    .map(|w| {
+                        let r2 = (px - w[0]).powi(2) + (py - w[1]).powi(2) + (pz - w[2]).powi(2);
+                        core.potential(r2)
+                    })
+                    .sum();
+                peak = peak.max(v);
+            }
+            barrier = barrier.min(peak);
+        }
+    }
+    barrier
+}
