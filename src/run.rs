@@ -546,8 +546,9 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
         (None, Some(t)) => sim.time >= t * (1.0 - 1e-12),
         (None, None) => true,
     };
+    let n_fluid = domain.global_sum_u64(n_fluid_local);
     if domain.is_root() {
-        log::info!("{n_total} particles ({} fluid); dt = {:.4e}; writing to {}", domain.global_sum_u64(n_fluid_local), sim.dt, output_dir.display());
+        log::info!("{n_total} particles ({n_fluid} fluid); dt = {:.4e}; writing to {}", sim.dt, output_dir.display());
     }
     let started = Instant::now();
     let mut last_report = Instant::now();
