@@ -99,6 +99,8 @@ pub struct Simulation<'d, const D: usize> {
     pub box_max: SVector<f64, D>,
     /// Height of the wall's bottom row: fluid below it is behind the wall.
     pub wall_bottom: Option<f64>,
+    /// Fraction of the pole density 1/b at which the run stops.
+    pub density_limit: f64,
     pub time: f64,
     pub step: u64,
     pub dt: f64,
@@ -134,6 +136,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             box_min,
             box_max,
             wall_bottom,
+            density_limit: 0.99,
             time: 0.0,
             step: 0,
             dt,
@@ -194,7 +197,8 @@ impl<'d, const D: usize> Simulation<'d, D> {
     /// The first bad particle of this rank, in id order, if any.
     pub fn check_state(&self) -> Option<StateFailure> {
         let p = &self.particles;
-        let pole = 0.99 * self.physics.eos.pole_density();
+        let limit = self.density_limit;
+        let pole = limit * self.physics.eos.pole_density();
         let mut worst: Option<StateFailure> = None;
         for i in 0..p.n_owned {
             if p.kind[i] != Kind::Fluid {
@@ -205,7 +209,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             let found = if x.iter().chain(p.velocity[i].iter()).any(|v| !v.is_finite()) || !p.internal_energy[i].is_finite() {
                 Some(fail("position/velocity/internal_energy", "is not finite (NaN or infinite)".into()))
             } else if !(p.density[i] < pole) {
-                Some(fail("density", format!("{:.6} reached 0.99/b = {pole:.4} (the vdW pole is at 1/b)", p.density[i])))
+                Some(fail("density", format!("{:.6} reached {limit}/b = {pole:.4} (the vdW pole is at 1/b; run.density_limit)", p.density[i])))
             } else if (0..D).any(|d| x[d] < self.box_min[d] || x[d] > self.box_max[d]) {
                 Some(fail("position", format!("{:?} left the domain [{:?}, {:?}]", x.as_slice(), self.box_min.as_slice(), self.box_max.as_slice())))
             } else if self.wall_bottom.is_some_and(|yb| x[1] < yb) {
@@ -232,9 +236,9 @@ fn relax_drop<const D: usize>(
     scene: &Scene,
     physics: &Physics<D>,
     points: Vec<SVector<f64, D>>,
-    steps: u64,
-    dt: f64,
-) -> Vec<SVector<f64, D>> {
+    relax: &crate::scene::schema::Relax,
+    drop_index: usize,
+) -> Result<Vec<SVector<f64, D>>, SceneError> {
     let mut vacuum = physics.clone();
     vacuum.wall = None;
     vacuum.gravity = None;
@@ -248,13 +252,25 @@ fn relax_drop<const D: usize>(
     let pad = SVector::<f64, D>::repeat(10.0 * physics.cutoffs().max() + (hi - lo).max());
     // Relaxation runs redundantly in a serial domain: every rank gets the same drop.
     let serial = Domain::serial();
-    let mut sim = Simulation::new(vacuum, p, &serial, lo - pad, hi + pad, None, dt, 0.25, false, f64::INFINITY);
-    for _ in 0..steps {
+    let mut sim = Simulation::new(vacuum, p, &serial, lo - pad, hi + pad, None, relax.dt, 0.25, false, f64::INFINITY);
+    sim.density_limit = scene.run.density_limit;
+    let keep = 1.0 - relax.damping;
+    for _ in 0..relax.steps {
         sim.step();
+        for v in sim.particles.velocity.iter_mut() {
+            *v *= keep;
+        }
+        if let Some(f) = sim.check_state() {
+            return Err(SceneError::new(
+                "relax",
+                &format!("relaxation of drop {drop_index} became unstable at step {}: particle {} {} {}", f.step, f.particle, f.quantity, f.detail),
+                "a drop spacing whose lattice density is nearer the liquid's, a smaller relax.dt, or more relax.damping",
+            ));
+        }
     }
     let x = sim.particles.position[..sim.particles.n_owned].to_vec();
     let c = centroid(&x);
-    x.iter().map(|p| p - c).collect()
+    Ok(x.iter().map(|p| p - c).collect())
 }
 
 fn bounding_box<const D: usize>(points: &[SVector<f64, D>]) -> (SVector<f64, D>, SVector<f64, D>) {
@@ -282,7 +298,7 @@ pub fn initial_particles<const D: usize>(setup: &Setup, physics: &Physics<D>) ->
                 Some(done) => done.clone(),
                 None => {
                     log::info!("relaxing drop {k} ({} particles) for {} steps", points.len(), relax.steps);
-                    let done = relax_drop(scene, physics, points, relax.steps, relax.dt);
+                    let done = relax_drop(scene, physics, points, relax, k)?;
                     relaxed.insert(key, done.clone());
                     done
                 }
@@ -311,7 +327,7 @@ pub fn initial_particles<const D: usize>(setup: &Setup, physics: &Physics<D>) ->
     }
     let wall_points = scene.wall.as_ref().map(|w| wall_particles::<D>(w)).unwrap_or_default();
     check_wall_overlap(scene, &drops, &wall_points)?;
-    check_barrier(scene, physics)?;
+    check_barrier(scene, physics, &drops)?;
 
     let mut particles = Particles::<D>::default();
     let mut id = 0u64;
@@ -355,14 +371,15 @@ fn check_wall_overlap<const D: usize>(scene: &Scene, drops: &[Vec<SVector<f64, D
 
 /// physics.md §12 item 2: compare the wall's barrier with the largest kinetic
 /// energy per particle the scene can produce (initial speed plus the fall).
-fn check_barrier<const D: usize>(scene: &Scene, physics: &Physics<D>) -> Result<(), SceneError> {
+fn check_barrier<const D: usize>(scene: &Scene, physics: &Physics<D>, drops: &[Vec<SVector<f64, D>>]) -> Result<(), SceneError> {
     let Some(w) = &scene.wall else { return Ok(()) };
     let barrier = wall_barrier(D, w);
     let g = physics.gravity.map(|g| g.g).unwrap_or(0.0);
     let mut energy: f64 = 0.0;
-    for drop in &scene.drops {
+    for (drop, points) in scene.drops.iter().zip(drops) {
         let v2: f64 = drop.velocity.as_ref().map(|v| v.iter().map(|x| x * x).sum()).unwrap_or(0.0);
-        let height = (drop.center[1] - w.y).max(0.0);
+        // The fall of the drop's centre of mass to the wall surface.
+        let height = (centroid(points)[1] - w.y).max(0.0);
         energy = energy.max(0.5 * v2 + g * height);
     }
     let message = format!(
@@ -474,6 +491,7 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
         adaptive,
         scene.time.dt_max.unwrap_or(f64::INFINITY),
     );
+    sim.density_limit = scene.run.density_limit;
     // Energy mode starts from u = c_v T0 - a rho* of the initial density.
     if sim.physics.energy_mode() {
         for i in 0..sim.particles.n_owned {

@@ -92,13 +92,21 @@ pub struct Output {
     pub diagnostics_every: u64,
 }
 
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Run {
     /// Number of steps; or give `end_time` (or `units.end`).
     pub steps: Option<u64>,
     /// End time in reduced units.
     pub end_time: Option<f64>,
+    /// The run stops when a density reaches this fraction of the pole 1/b
+    /// (default 0.99; physics.md §10 allows a scene policy).
+    #[serde(default = "default_density_limit")]
+    pub density_limit: f64,
+}
+
+fn default_density_limit() -> f64 {
+    0.99
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
@@ -201,6 +209,15 @@ pub struct Relax {
     pub steps: u64,
     #[serde(default = "default_dt")]
     pub dt: f64,
+    /// Fraction of the velocity removed every relaxation step (default 0.01):
+    /// relaxation keeps only positions, and the damping stops a large block's
+    /// collapse from building up inertia that focuses into the density pole.
+    #[serde(default = "default_relax_damping")]
+    pub damping: f64,
+}
+
+fn default_relax_damping() -> f64 {
+    0.01
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]

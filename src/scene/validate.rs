@@ -92,6 +92,9 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
     if scene.output.diagnostics_every == 0 {
         return Err(err("output.diagnostics_every", "is 0".into(), "a whole number >= 1"));
     }
+    if !(scene.run.density_limit > 0.0 && scene.run.density_limit < 1.0) {
+        return Err(err("run.density_limit", format!("{} is outside (0, 1)", scene.run.density_limit), "a fraction of the pole density 1/b in (0, 1), default 0.99"));
+    }
     // ---- material ----
     let m = &scene.material;
     for (key, v) in [("material.a", m.a), ("material.b", m.b), ("material.k", m.k), ("material.mass", m.mass), ("material.h", m.h)] {
@@ -131,6 +134,9 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
     }
     if let Some(relax) = &scene.relax {
         positive("relax.dt", relax.dt)?;
+        if !(relax.damping >= 0.0 && relax.damping < 1.0) {
+            return Err(err("relax.damping", format!("{} is outside [0, 1)", relax.damping), "a fraction in [0, 1), default 0.01"));
+        }
     }
     // ---- effects ----
     if let Some(v) = &scene.viscosity {

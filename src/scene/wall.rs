@@ -5,8 +5,15 @@ use super::schema::WallSection;
 use crate::physics::core::HooverCore;
 use nalgebra::SVector;
 
-/// Positions of the wall particles: `rows` rows below the surface y, each
-/// offset by half a spacing from the one above (in x and z).
+/// Distance between successive wall rows, as a fraction of the spacing.
+/// Half a spacing, with each row shifted by half a spacing: this is the
+/// reference code's wall, and it reproduces physics.md §12's numbers for the
+/// paper's wall (barrier 1.46 per particle, largest upward force 2.77).
+pub const ROW_GAP_FRACTION: f64 = 0.5;
+
+/// Positions of the wall particles: `rows` rows below the surface y, spaced
+/// ROW_GAP_FRACTION * spacing apart, each shifted by half a spacing from the
+/// one above (in x and z).
 pub fn wall_particles<const D: usize>(wall: &WallSection) -> Vec<SVector<f64, D>> {
     let s = wall.spacing;
     let count = |lo: f64, hi: f64| ((hi - lo) / s).floor() as usize + 1;
@@ -22,7 +29,7 @@ pub fn wall_particles<const D: usize>(wall: &WallSection) -> Vec<SVector<f64, D>
                 if x[0] > wall.x[1] {
                     continue;
                 }
-                x[1] = wall.y - row as f64 * s;
+                x[1] = wall.y - row as f64 * s * ROW_GAP_FRACTION;
                 if D == 3 {
                     let z0 = wall.z.as_ref().map(|z| z[0]).unwrap_or(0.0);
                     x[2] = z0 + kz as f64 * s + shift;
@@ -36,7 +43,7 @@ pub fn wall_particles<const D: usize>(wall: &WallSection) -> Vec<SVector<f64, D>
 
 /// The height of the wall's bottom row: a fluid particle below it is behind the wall.
 pub fn wall_bottom(wall: &WallSection) -> f64 {
-    wall.y - (wall.rows as f64 - 1.0) * wall.spacing
+    wall.y - (wall.rows as f64 - 1.0) * wall.spacing * ROW_GAP_FRACTION
 }
 
 /// The wall's barrier: the summed core potential a single particle must climb
@@ -55,13 +62,13 @@ pub fn wall_barrier(dimension: usize, wall: &WallSection) -> f64 {
         for kz in -z_reach..=z_reach {
             for kx in -reach..=reach {
                 let z = if dimension == 3 { kz as f64 * s + shift } else { 0.0 };
-                patch.push([kx as f64 * s + shift, -(row as f64) * s, z]);
+                patch.push([kx as f64 * s + shift, -(row as f64) * s * ROW_GAP_FRACTION, z]);
             }
         }
     }
     let samples = 16;
     let y_top = wall.range;
-    let y_bottom = -(wall.rows as f64 - 1.0) * s - wall.range;
+    let y_bottom = -(wall.rows as f64 - 1.0) * s * ROW_GAP_FRACTION - wall.range;
     let y_steps = ((y_top - y_bottom) / 0.005).ceil() as usize;
     let z_samples = if dimension == 3 { samples } else { 1 };
     let mut barrier = f64::INFINITY;
