@@ -6,6 +6,11 @@ use crate::neighbors::NeighborList;
 use crate::particles::{Kind, Particles};
 use crate::physics::Physics;
 
+/// A fluid particle with fewer fluid neighbours inside h than this is
+/// "ejected" and left out of spread and apex (a particle on a drop's surface
+/// has about 15 at h = 2.5, a lone one none).
+pub const ATTACHED_NEIGHBOURS: usize = 5;
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Diagnostics {
     pub kinetic_energy: f64,
@@ -14,9 +19,11 @@ pub struct Diagnostics {
     /// Core potentials (wall and anti-clumping) plus gravity m g y.
     pub potential_energy: f64,
     pub total_energy: f64,
-    /// Horizontal extent of the fluid, max x - min x.
+    /// Horizontal extent, max x - min x, of the attached fluid particles
+    /// (those with at least ATTACHED_NEIGHBOURS fluid neighbours inside h), so
+    /// that single ejected particles do not count as spread.
     pub spread_diameter: f64,
-    /// Highest fluid y above the wall surface (above y = 0 without a wall).
+    /// Highest attached fluid y above the wall surface (above y = 0 without a wall).
     pub apex_height: f64,
     pub max_density: f64,
     pub n_fluid: u64,
@@ -37,7 +44,8 @@ pub fn measure<const D: usize>(
     let mut potential = 0.0;
     let mut mass = 0.0;
     let mut moment = vec![0.0; D];
-    let (mut x_lo, mut x_hi, mut y_hi, mut rho_hi) = (f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let (mut x_lo, mut x_hi, mut y_hi, mut rho_hi) =
+        (f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
     let mut n_fluid = 0u64;
     // Owned particles in id order, so the sums do not depend on storage order.
     let mut order: Vec<usize> = (0..p.n_owned).filter(|&i| p.kind[i] == Kind::Fluid).collect();
@@ -65,9 +73,11 @@ pub fn measure<const D: usize>(
         for d in 0..D {
             moment[d] += m * x[d];
         }
-        x_lo = x_lo.min(x[0]);
-        x_hi = x_hi.max(x[0]);
-        y_hi = y_hi.max(x[1]);
+        if nl.short(i).len() >= ATTACHED_NEIGHBOURS {
+            x_lo = x_lo.min(x[0]);
+            x_hi = x_hi.max(x[0]);
+            y_hi = y_hi.max(x[1]);
+        }
         rho_hi = rho_hi.max(p.density[i]);
         n_fluid += 1;
     }

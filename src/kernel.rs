@@ -49,7 +49,11 @@ pub struct Lucy<const D: usize> {
 
 impl<const D: usize> Lucy<D> {
     pub fn new(h: f64) -> Self {
-        Self { h, inv_h: 1.0 / h, norm: lucy_norm::<D>(h) }
+        Self {
+            h,
+            inv_h: 1.0 / h,
+            norm: lucy_norm::<D>(h),
+        }
     }
 
     /// W at r = 0 (the self term of the density sum).

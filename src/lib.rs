@@ -2,6 +2,10 @@
 //! (Bai et al. 2015; Nugent & Posch 2000). See docs/model.md for every
 //! equation and the file that computes it.
 
+// Checks such as `!(rho < limit)` are written negated on purpose: they are
+// also true for NaN, which must fail them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod diagnostics;
 pub mod domain;
 pub mod integrate;

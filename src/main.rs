@@ -21,12 +21,19 @@ struct Args {
 }
 
 fn parse_args(raw: &[String]) -> Result<Args, String> {
-    let mut args = Args { check: false, scene: String::new(), overrides: Vec::new(), output: None };
+    let mut args = Args {
+        check: false,
+        scene: String::new(),
+        overrides: Vec::new(),
+        output: None,
+    };
     let mut rest = raw.iter();
     let mut positional = Vec::new();
     while let Some(a) = rest.next() {
         match a.as_str() {
-            "--set" => args.overrides.push(rest.next().ok_or("--set needs key.path=value")?.clone()),
+            "--set" => args
+                .overrides
+                .push(rest.next().ok_or("--set needs key.path=value")?.clone()),
             "--output" => args.output = Some(rest.next().ok_or("--output needs a directory")?.clone()),
             s if s.starts_with("--set=") => args.overrides.push(s["--set=".len()..].to_string()),
             s if s.starts_with("--output=") => args.output = Some(s["--output=".len()..].to_string()),

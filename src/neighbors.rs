@@ -88,18 +88,18 @@ fn cell_of<const D: usize>(x: &SVector<f64, D>, origin: &SVector<f64, D>, inv_ce
 ///
 /// `origin` is the global grid anchor (the domain's lower corner) so that every
 /// rank uses the same cells.
-pub fn build<const D: usize>(
-    particles: &Particles<D>,
-    cutoffs: &Cutoffs,
-    origin: &SVector<f64, D>,
-) -> NeighborList {
+pub fn build<const D: usize>(particles: &Particles<D>, cutoffs: &Cutoffs, origin: &SVector<f64, D>) -> NeighborList {
     let n_all = particles.len();
     let n_owned = particles.n_owned;
     let cell = cutoffs.max();
     let inv_cell = 1.0 / cell;
 
     // Cell coordinates and their bounding box.
-    let cells: Vec<[i64; D]> = particles.position.iter().map(|x| cell_of(x, origin, inv_cell)).collect();
+    let cells: Vec<[i64; D]> = particles
+        .position
+        .iter()
+        .map(|x| cell_of(x, origin, inv_cell))
+        .collect();
     let mut lo = [i64::MAX; D];
     let mut hi = [i64::MIN; D];
     for c in &cells {
@@ -122,8 +122,9 @@ pub fn build<const D: usize>(
     };
 
     // Sort by (cell key, global id): the canonical order inside each cell.
-    let mut order: Vec<(u64, u64, u32)> =
-        (0..n_all).map(|k| (key_of(&cells[k]), particles.id[k], k as u32)).collect();
+    let mut order: Vec<(u64, u64, u32)> = (0..n_all)
+        .map(|k| (key_of(&cells[k]), particles.id[k], k as u32))
+        .collect();
     order.sort_unstable();
     let sorted_keys: Vec<u64> = order.iter().map(|o| o.0).collect();
     let range_of = |key: u64| -> (usize, usize) {
@@ -160,6 +161,7 @@ pub fn build<const D: usize>(
     };
     // Rows are filled in owned index order so that row i belongs to particle i.
     let mut long_scratch: Vec<u32> = Vec::new();
+    #[allow(clippy::needless_range_loop)] // i indexes five arrays and is also compared with j
     for i in 0..n_owned {
         list.start[i] = list.fluid.len() as u32;
         list.wall_start[i] = list.wall.len() as u32;

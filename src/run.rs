@@ -71,18 +71,27 @@ pub fn build_physics<const D: usize>(scene: &Scene, rho_liquid: f64) -> Physics<
             shear: v.shear.unwrap_or_else(|| v.kinematic.unwrap_or(0.0) * rho_liquid),
             bulk: v.bulk,
         }),
-        artificial_viscosity: scene.artificial_viscosity.as_ref().map(|a| ArtificialViscosity { beta: a.beta }),
-        anti_clumping: scene
-            .anti_clumping
+        artificial_viscosity: scene
+            .artificial_viscosity
             .as_ref()
-            .map(|a| AntiClumping { core: HooverCore { strength: a.strength, range: a.range } }),
-        wall: scene.wall.as_ref().map(|w| Wall { core: HooverCore { strength: w.strength, range: w.range } }),
+            .map(|a| ArtificialViscosity { beta: a.beta }),
+        anti_clumping: scene.anti_clumping.as_ref().map(|a| AntiClumping {
+            core: HooverCore {
+                strength: a.strength,
+                range: a.range,
+            },
+        }),
+        wall: scene.wall.as_ref().map(|w| Wall {
+            core: HooverCore {
+                strength: w.strength,
+                range: w.range,
+            },
+        }),
         gravity: scene.gravity.as_ref().map(|g| Gravity { g: g.g() }),
         conduction: scene.conduction.as_ref().map(|c| Conduction { kappa: c.kappa }),
-        thermostat: scene
-            .thermostat
-            .as_ref()
-            .map(|t| Thermostat { temperature: t.temperature.unwrap_or(m.temperature) }),
+        thermostat: scene.thermostat.as_ref().map(|t| Thermostat {
+            temperature: t.temperature.unwrap_or(m.temperature),
+        }),
     }
 }
 
@@ -126,7 +135,11 @@ impl<'d, const D: usize> Simulation<'d, D> {
         adaptive: bool,
         dt_max: f64,
     ) -> Self {
-        particles.resize_derived(physics.needs_long_density(), physics.viscosity.is_some(), physics.conduction.is_some());
+        particles.resize_derived(
+            physics.needs_long_density(),
+            physics.viscosity.is_some(),
+            physics.conduction.is_some(),
+        );
         let mut sim = Self {
             physics,
             particles,
@@ -187,6 +200,10 @@ impl<'d, const D: usize> Simulation<'d, D> {
             self.particles.internal_energy[..n].copy_from_slice(&half_energy);
         }
         integrate::kick(&mut self.particles, 0.5 * dt, energy_mode);
+        if energy_mode {
+            // T and p_s were evaluated from the predicted u; report the corrected one.
+            self.physics.refresh_temperature(&mut self.particles);
+        }
         self.time += dt;
         self.step += 1;
         if self.adaptive {
@@ -204,22 +221,49 @@ impl<'d, const D: usize> Simulation<'d, D> {
             if p.kind[i] != Kind::Fluid {
                 continue;
             }
-            let fail = |quantity: &'static str, detail: String| StateFailure { step: self.step, particle: p.id[i], quantity, detail };
-            let x = p.position[i];
-            let found = if x.iter().chain(p.velocity[i].iter()).any(|v| !v.is_finite()) || !p.internal_energy[i].is_finite() {
-                Some(fail("position/velocity/internal_energy", "is not finite (NaN or infinite)".into()))
-            } else if !(p.density[i] < pole) {
-                Some(fail("density", format!("{:.6} reached {limit}/b = {pole:.4} (the vdW pole is at 1/b; run.density_limit)", p.density[i])))
-            } else if (0..D).any(|d| x[d] < self.box_min[d] || x[d] > self.box_max[d]) {
-                Some(fail("position", format!("{:?} left the domain [{:?}, {:?}]", x.as_slice(), self.box_min.as_slice(), self.box_max.as_slice())))
-            } else if self.wall_bottom.is_some_and(|yb| x[1] < yb) {
-                Some(fail(
-                    "position",
-                    format!("y = {:.4} is behind the wall (bottom row at y = {:.4}): the wall leaked", x[1], self.wall_bottom.unwrap_or(0.0)),
-                ))
-            } else {
-                None
+            let fail = |quantity: &'static str, detail: String| StateFailure {
+                step: self.step,
+                particle: p.id[i],
+                quantity,
+                detail,
             };
+            let x = p.position[i];
+            let found =
+                if x.iter().chain(p.velocity[i].iter()).any(|v| !v.is_finite()) || !p.internal_energy[i].is_finite() {
+                    Some(fail(
+                        "position/velocity/internal_energy",
+                        "is not finite (NaN or infinite)".into(),
+                    ))
+                } else if !(p.density[i] < pole) {
+                    Some(fail(
+                        "density",
+                        format!(
+                            "{:.6} reached {limit}/b = {pole:.4} (the vdW pole is at 1/b; run.density_limit)",
+                            p.density[i]
+                        ),
+                    ))
+                } else if (0..D).any(|d| x[d] < self.box_min[d] || x[d] > self.box_max[d]) {
+                    Some(fail(
+                        "position",
+                        format!(
+                            "{:?} left the domain [{:?}, {:?}]",
+                            x.as_slice(),
+                            self.box_min.as_slice(),
+                            self.box_max.as_slice()
+                        ),
+                    ))
+                } else if self.wall_bottom.is_some_and(|yb| x[1] < yb) {
+                    Some(fail(
+                        "position",
+                        format!(
+                            "y = {:.4} is behind the wall (bottom row at y = {:.4}): the wall leaked",
+                            x[1],
+                            self.wall_bottom.unwrap_or(0.0)
+                        ),
+                    ))
+                } else {
+                    None
+                };
             if let Some(f) = found {
                 if worst.as_ref().is_none_or(|w| f.particle < w.particle) {
                     worst = Some(f);
@@ -243,7 +287,9 @@ fn relax_drop<const D: usize>(
     vacuum.wall = None;
     vacuum.gravity = None;
     vacuum.conduction = None;
-    vacuum.thermostat = Some(Thermostat { temperature: scene.material.temperature });
+    vacuum.thermostat = Some(Thermostat {
+        temperature: scene.material.temperature,
+    });
     let mut p = Particles::<D>::default();
     for (k, x) in points.iter().enumerate() {
         p.push(k as u64, Kind::Fluid, 0, scene.material.mass, *x, SVector::zeros(), 0.0);
@@ -252,7 +298,18 @@ fn relax_drop<const D: usize>(
     let pad = SVector::<f64, D>::repeat(10.0 * physics.cutoffs().max() + (hi - lo).max());
     // Relaxation runs redundantly in a serial domain: every rank gets the same drop.
     let serial = Domain::serial();
-    let mut sim = Simulation::new(vacuum, p, &serial, lo - pad, hi + pad, None, relax.dt, 0.25, false, f64::INFINITY);
+    let mut sim = Simulation::new(
+        vacuum,
+        p,
+        &serial,
+        lo - pad,
+        hi + pad,
+        None,
+        relax.dt,
+        0.25,
+        false,
+        f64::INFINITY,
+    );
     sim.density_limit = scene.run.density_limit;
     let keep = 1.0 - relax.damping;
     for _ in 0..relax.steps {
@@ -297,7 +354,11 @@ pub fn initial_particles<const D: usize>(setup: &Setup, physics: &Physics<D>) ->
             points = match relaxed.get(&key) {
                 Some(done) => done.clone(),
                 None => {
-                    log::info!("relaxing drop {k} ({} particles) for {} steps", points.len(), relax.steps);
+                    log::info!(
+                        "relaxing drop {k} ({} particles) for {} steps",
+                        points.len(),
+                        relax.steps
+                    );
                     let done = relax_drop(scene, physics, points, relax, k)?;
                     relaxed.insert(key, done.clone());
                     done
@@ -325,7 +386,7 @@ pub fn initial_particles<const D: usize>(setup: &Setup, physics: &Physics<D>) ->
         };
         drops.push(points.iter().map(|p| p + shift).collect());
     }
-    let wall_points = scene.wall.as_ref().map(|w| wall_particles::<D>(w)).unwrap_or_default();
+    let wall_points = scene.wall.as_ref().map(wall_particles::<D>).unwrap_or_default();
     check_wall_overlap(scene, &drops, &wall_points)?;
     check_barrier(scene, physics, &drops)?;
 
@@ -333,7 +394,11 @@ pub fn initial_particles<const D: usize>(setup: &Setup, physics: &Physics<D>) ->
     let mut id = 0u64;
     let temperature = scene.material.temperature;
     for (k, (points, drop)) in drops.iter().zip(&scene.drops).enumerate() {
-        let v = drop.velocity.as_ref().map(|v| SVector::<f64, D>::from_iterator(v.iter().copied())).unwrap_or_else(SVector::zeros);
+        let v = drop
+            .velocity
+            .as_ref()
+            .map(|v| SVector::<f64, D>::from_iterator(v.iter().copied()))
+            .unwrap_or_else(SVector::zeros);
         for x in points {
             // u is set from T0 and the initial density after the first density pass.
             particles.push(id, Kind::Fluid, k as i32, scene.material.mass, *x, v, f64::NAN);
@@ -348,7 +413,11 @@ pub fn initial_particles<const D: usize>(setup: &Setup, physics: &Physics<D>) ->
     Ok(particles)
 }
 
-fn check_wall_overlap<const D: usize>(scene: &Scene, drops: &[Vec<SVector<f64, D>>], wall: &[SVector<f64, D>]) -> Result<(), SceneError> {
+fn check_wall_overlap<const D: usize>(
+    scene: &Scene,
+    drops: &[Vec<SVector<f64, D>>],
+    wall: &[SVector<f64, D>],
+) -> Result<(), SceneError> {
     let Some(w) = &scene.wall else { return Ok(()) };
     for (k, points) in drops.iter().enumerate() {
         for x in points {
@@ -371,16 +440,24 @@ fn check_wall_overlap<const D: usize>(scene: &Scene, drops: &[Vec<SVector<f64, D
 
 /// physics.md §12 item 2: compare the wall's barrier with the largest kinetic
 /// energy per particle the scene can produce (initial speed plus the fall).
-fn check_barrier<const D: usize>(scene: &Scene, physics: &Physics<D>, drops: &[Vec<SVector<f64, D>>]) -> Result<(), SceneError> {
+fn check_barrier<const D: usize>(
+    scene: &Scene,
+    physics: &Physics<D>,
+    drops: &[Vec<SVector<f64, D>>],
+) -> Result<(), SceneError> {
     let Some(w) = &scene.wall else { return Ok(()) };
     let barrier = wall_barrier(D, w);
     let g = physics.gravity.map(|g| g.g).unwrap_or(0.0);
     let mut energy: f64 = 0.0;
     for (drop, points) in scene.drops.iter().zip(drops) {
-        let v2: f64 = drop.velocity.as_ref().map(|v| v.iter().map(|x| x * x).sum()).unwrap_or(0.0);
+        let v2: f64 = drop
+            .velocity
+            .as_ref()
+            .map(|v| v.iter().map(|x| x * x).sum())
+            .unwrap_or(0.0);
         // The fall of the drop's centre of mass to the wall surface.
         let height = (centroid(points)[1] - w.y).max(0.0);
-        energy = energy.max(0.5 * v2 + g * height);
+        energy = energy.max(scene.material.mass * (0.5 * v2 + g * height));
     }
     let message = format!(
         "the wall's barrier {barrier:.3} (summed core potential on the weakest path) is below the largest kinetic energy per particle {energy:.3}: the drop would pass through the wall"
@@ -389,7 +466,9 @@ fn check_barrier<const D: usize>(scene: &Scene, physics: &Physics<D>, drops: &[V
     if barrier < energy {
         match w.barrier_check {
             BarrierCheck::Refuse => return Err(SceneError::new("wall.strength", &message, allowed)),
-            BarrierCheck::Warn => log::warn!("{message}; running anyway (wall.barrier_check = \"warn\"); a leak stops the run"),
+            BarrierCheck::Warn => {
+                log::warn!("{message}; running anyway (wall.barrier_check = \"warn\"); a leak stops the run")
+            }
         }
     } else if barrier < 3.0 * energy {
         log::warn!("wall barrier {barrier:.3} is less than 3x the largest kinetic energy per particle {energy:.3}: the whole drop pushes its bottom layer, the wall may leak");
@@ -412,14 +491,29 @@ pub fn run_scene(setup: &Setup, domain: &Domain, output_dir: &Path) -> Result<Ru
     match setup.scene.dimension {
         2 => run_dimension::<2>(setup, domain, output_dir),
         3 => run_dimension::<3>(setup, domain, output_dir),
-        d => Err(RunError::Scene(SceneError::new("dimension", &format!("{d} is not supported"), "2 or 3"))),
+        d => Err(RunError::Scene(SceneError::new(
+            "dimension",
+            &format!("{d} is not supported"),
+            "2 or 3",
+        ))),
     }
 }
 
 fn diagnostics_header(dimension: usize, has_units: bool) -> Vec<String> {
     let mut h: Vec<String> = [
-        "step", "time", "dt", "kinetic_energy", "internal_energy", "potential_energy", "total_energy",
-        "spread_diameter", "apex_height", "max_density", "n_fluid", "com_x", "com_y",
+        "step",
+        "time",
+        "dt",
+        "kinetic_energy",
+        "internal_energy",
+        "potential_energy",
+        "total_energy",
+        "spread_diameter",
+        "apex_height",
+        "max_density",
+        "n_fluid",
+        "com_x",
+        "com_y",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -431,7 +525,11 @@ fn diagnostics_header(dimension: usize, has_units: bool) -> Vec<String> {
         h.push("shape_m4".into());
     }
     if has_units {
-        h.extend(["time_ms", "spread_diameter_mm", "apex_height_mm"].iter().map(|s| s.to_string()));
+        h.extend(
+            ["time_ms", "spread_diameter_mm", "apex_height_mm"]
+                .iter()
+                .map(|s| s.to_string()),
+        );
     }
     h
 }
@@ -440,10 +538,18 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     let scene = &setup.scene;
     let physics = build_physics::<D>(scene, setup.rho_liquid);
     if domain.is_root() {
-        log::info!("dimension {D}, {} rank(s); active effects: {}", domain.size, physics.active_effects().join(", "));
+        log::info!(
+            "dimension {D}, {} rank(s); active effects: {}",
+            domain.size,
+            physics.active_effects().join(", ")
+        );
         log::info!(
             "mode: {}; liquid density at T0 = {:.4}; h = {}, H = {}",
-            if physics.energy_mode() { "energy (u integrated)" } else { "isothermal (thermostat)" },
+            if physics.energy_mode() {
+                "energy (u integrated)"
+            } else {
+                "isothermal (thermostat)"
+            },
             setup.rho_liquid,
             physics.short.h,
             physics.long.map(|l| l.h).unwrap_or(f64::NAN)
@@ -460,20 +566,29 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     let positions: Vec<SVector<f64, D>> = all.position.clone();
     let (lo, hi) = bounding_box(&positions);
     let (box_min, box_max) = match &scene.domain {
-        Some(b) => (SVector::from_iterator(b.min.iter().copied()), SVector::from_iterator(b.max.iter().copied())),
+        Some(b) => (
+            SVector::from_iterator(b.min.iter().copied()),
+            SVector::from_iterator(b.max.iter().copied()),
+        ),
         None => {
             let pad = SVector::<f64, D>::repeat((10.0 * physics.cutoffs().max()).max((hi - lo).max()));
             (lo - pad, hi + pad)
         }
     };
-    if let Some(k) = (0..all.len()).find(|&k| (0..D).any(|d| positions[k][d] < box_min[d] || positions[k][d] > box_max[d])) {
+    if let Some(k) =
+        (0..all.len()).find(|&k| (0..D).any(|d| positions[k][d] < box_min[d] || positions[k][d] > box_max[d]))
+    {
         return Err(RunError::Scene(SceneError::new(
             "domain",
             &format!("particle {k} starts outside the domain box"),
             "a domain.min/domain.max that contains every initial particle (or leave [domain] out)",
         )));
     }
-    let particles = if domain.owns_initial_particles() { all } else { Particles::default() };
+    let particles = if domain.owns_initial_particles() {
+        all
+    } else {
+        Particles::default()
+    };
     let n_total = domain.global_sum_u64(particles.n_owned as u64);
     let n_fluid_local = (0..particles.n_owned).filter(|&i| particles.is_fluid(i)).count() as u64;
     let adaptive = scene.time.mode == TimeStepMode::Adaptive;
@@ -504,11 +619,18 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             }
         }
         sim.evaluate_forces();
+        // The first step limit was taken while u was not yet set: take it again.
+        if adaptive {
+            sim.dt = scene.time.dt.min(sim.stable_dt());
+        }
     }
     if let Some(f) = sim.check_state() {
         return Err(RunError::Scene(SceneError::new(
             "drop",
-            &format!("the initial state is bad: particle {} {} {}", f.particle, f.quantity, f.detail),
+            &format!(
+                "the initial state is bad: particle {} {} {}",
+                f.particle, f.quantity, f.detail
+            ),
             "drops in the liquid window, away from the wall, inside the domain",
         )));
     }
@@ -518,16 +640,25 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
 
     // ---- only now is output written ----
     let snapshots = output_dir.join("snapshots");
-    std::fs::create_dir_all(&snapshots).map_err(|e| RunError::Io(format!("{}: cannot create: {e}", snapshots.display())))?;
+    std::fs::create_dir_all(&snapshots)
+        .map_err(|e| RunError::Io(format!("{}: cannot create: {e}", snapshots.display())))?;
     if domain.is_root() {
-        let resolved = toml::to_string(scene).map_err(|e| RunError::Io(format!("cannot serialise the scene: {e}")))?;
+        // Record where the output really went (--output may differ from output.dir).
+        let mut recorded = scene.clone();
+        recorded.output.dir = output_dir.display().to_string();
+        let resolved =
+            toml::to_string(&recorded).map_err(|e| RunError::Io(format!("cannot serialise the scene: {e}")))?;
         let header = "# Every value of the scene as dropmpi resolved it (defaults and [units] filled in).\n";
         std::fs::write(output_dir.join("scene.toml"), format!("{header}{resolved}"))
             .map_err(|e| RunError::Io(format!("{}: {e}", output_dir.join("scene.toml").display())))?;
     }
     let has_units = setup.units.is_some();
-    let mut csv = CsvWriter::create(&output_dir.join("diagnostics.csv"), &diagnostics_header(D, has_units), domain.is_root())
-        .map_err(|e| RunError::Io(format!("{}: {e}", output_dir.join("diagnostics.csv").display())))?;
+    let mut csv = CsvWriter::create(
+        &output_dir.join("diagnostics.csv"),
+        &diagnostics_header(D, has_units),
+        domain.is_root(),
+    )
+    .map_err(|e| RunError::Io(format!("{}: {e}", output_dir.join("diagnostics.csv").display())))?;
     let meta = |sim: &Simulation<D>| SnapshotMeta {
         time: sim.time,
         step: sim.step,
@@ -541,17 +672,31 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     let write_row = |sim: &Simulation<D>, csv: &mut CsvWriter| -> Result<Diagnostics, RunError> {
         let d = diagnostics::measure(domain, &sim.particles, &sim.physics, &sim.neighbors, wall_top);
         let mut row = vec![
-            sim.step as f64, sim.time, sim.dt, d.kinetic_energy, d.internal_energy, d.potential_energy, d.total_energy,
-            d.spread_diameter, d.apex_height, d.max_density, d.n_fluid as f64,
+            sim.step as f64,
+            sim.time,
+            sim.dt,
+            d.kinetic_energy,
+            d.internal_energy,
+            d.potential_energy,
+            d.total_energy,
+            d.spread_diameter,
+            d.apex_height,
+            d.max_density,
+            d.n_fluid as f64,
         ];
         row.extend(&d.center_of_mass);
         if D == 2 {
             row.push(fourfold_of(sim));
         }
         if let Some(u) = &setup.units {
-            row.extend([sim.time * u.time * 1e3, d.spread_diameter * u.length * 1e3, d.apex_height * u.length * 1e3]);
+            row.extend([
+                sim.time * u.time * 1e3,
+                d.spread_diameter * u.length * 1e3,
+                d.apex_height * u.length * 1e3,
+            ]);
         }
-        csv.row(&row).map_err(|e| RunError::Io(format!("diagnostics.csv: {e}")))?;
+        csv.row(&row)
+            .map_err(|e| RunError::Io(format!("diagnostics.csv: {e}")))?;
         Ok(d)
     };
 
@@ -566,7 +711,11 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     };
     let n_fluid = domain.global_sum_u64(n_fluid_local);
     if domain.is_root() {
-        log::info!("{n_total} particles ({n_fluid} fluid); dt = {:.4e}; writing to {}", sim.dt, output_dir.display());
+        log::info!(
+            "{n_total} particles ({n_fluid} fluid); dt = {:.4e}; writing to {}",
+            sim.dt,
+            output_dir.display()
+        );
     }
     let started = Instant::now();
     let mut last_report = Instant::now();
@@ -580,15 +729,22 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
         sim.step();
         let failure = sim.check_state();
         if domain.any(failure.is_some()) {
-            return Err(stop_unstable(&mut sim, &good, good_time, failure, &write_snap, &mut csv));
+            return Err(stop_unstable(
+                &mut sim,
+                &good,
+                good_time,
+                failure,
+                &write_snap,
+                &mut csv,
+            ));
         }
         good = sim.particles.owned_state();
         good_time = sim.time;
         let final_step = done(&sim);
-        if sim.step % scene.output.diagnostics_every == 0 || final_step {
+        if sim.step.is_multiple_of(scene.output.diagnostics_every) || final_step {
             last = write_row(&sim, &mut csv)?;
         }
-        if sim.step % scene.output.snapshot_every == 0 || final_step {
+        if sim.step.is_multiple_of(scene.output.snapshot_every) || final_step {
             write_snap(&sim)?;
         }
         if domain.is_root() && last_report.elapsed().as_secs_f64() > 10.0 {
@@ -600,7 +756,14 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
                 _ => 1.0,
             };
             let eta = started.elapsed().as_secs_f64() * (1.0 - progress) / progress.max(1e-9);
-            log::info!("step {} t = {:.4} dt = {:.3e} {:.3e} particle-steps/s, ETA {:.0} s", sim.step, sim.time, sim.dt, rate, eta);
+            log::info!(
+                "step {} t = {:.4} dt = {:.3e} {:.3e} particle-steps/s, ETA {:.0} s",
+                sim.step,
+                sim.time,
+                sim.dt,
+                rate,
+                eta
+            );
         }
     }
     csv.flush().map_err(|e| RunError::Io(format!("diagnostics.csv: {e}")))?;
@@ -616,7 +779,12 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             pairs as f64 / wall.max(1e-12)
         );
     }
-    Ok(RunSummary { steps: sim.step, time: sim.time, output_dir: output_dir.to_path_buf(), last })
+    Ok(RunSummary {
+        steps: sim.step,
+        time: sim.time,
+        output_dir: output_dir.to_path_buf(),
+        last,
+    })
 }
 
 /// m4 of the fluid of a 2D simulation (only rank 0's particles with one slab).
@@ -650,7 +818,10 @@ fn stop_unstable<const D: usize>(
         None => format!("step {bad_step}: another rank found a bad particle"),
     };
     let kept = match saved {
-        Ok(()) => format!("last good state (step {}) written to snapshots/snap_{:08}.h5", sim.step, sim.step),
+        Ok(()) => format!(
+            "last good state (step {}) written to snapshots/snap_{:08}.h5",
+            sim.step, sim.step
+        ),
         Err(RunError::Io(e)) => format!("could not write the last good state: {e}"),
         Err(_) => "could not write the last good state".into(),
     };
@@ -669,6 +840,10 @@ pub fn check_initial_state(setup: &Setup) -> Result<String, SceneError> {
     Ok(format!(
         "{n} particles, {}D{}",
         setup.scene.dimension,
-        if setup.scene.relax.is_some() { " (relaxation not run by check; overlap checked on the unrelaxed lattice)" } else { "" }
+        if setup.scene.relax.is_some() {
+            " (relaxation not run by check; overlap checked on the unrelaxed lattice)"
+        } else {
+            ""
+        }
     ))
 }

@@ -84,7 +84,7 @@ impl Lcg {
 
 /// Composite Simpson rule of f over [a, b] with `n` (even) intervals.
 fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
-    assert!(n % 2 == 0);
+    assert!(n.is_multiple_of(2));
     let dx = (b - a) / n as f64;
     let mut odd = 0.0;
     let mut even = 0.0;
@@ -109,11 +109,7 @@ fn physics_2d(
     thermostat: Option<f64>,
 ) -> Physics<2> {
     Physics {
-        eos: VdwEos {
-            a: 2.0,
-            b: 0.5,
-            k: 1.0,
-        },
+        eos: VdwEos { a: 2.0, b: 0.5, k: 1.0 },
         heat_capacity: 1.0,
         short: Lucy::new(2.5),
         long: attraction.then(|| Lucy::new(5.0)),
@@ -174,7 +170,13 @@ fn lucy_kernel_is_normalised_in_2d_and_3d() {
         let k3 = Lucy::<3>::new(h);
         let j2 = simpson(|r| k2.w(r) * 2.0 * PI * r, 0.0, h, n);
         let j3 = simpson(|r| k3.w(r) * 4.0 * PI * r * r, 0.0, h, n);
-        println!("h = {h}: 2D integral - 1 = {:.3e}, 3D integral - 1 = {:.3e} (Lucy struct: {:.3e}, {:.3e})", i2 - 1.0, i3 - 1.0, j2 - 1.0, j3 - 1.0);
+        println!(
+            "h = {h}: 2D integral - 1 = {:.3e}, 3D integral - 1 = {:.3e} (Lucy struct: {:.3e}, {:.3e})",
+            i2 - 1.0,
+            i3 - 1.0,
+            j2 - 1.0,
+            j3 - 1.0
+        );
         for (what, v) in [
             ("2D lucy_w", i2),
             ("3D lucy_w", i3),
@@ -208,8 +210,7 @@ fn lucy_derivative_matches_finite_difference_and_dwdr_over_r() {
         let r = h * k as f64 / 200.0;
         // Central difference, fourth order (the kernel is a polynomial inside the support).
         let fd = |w: &dyn Fn(f64) -> f64| {
-            (-w(r + 2.0 * eps) + 8.0 * w(r + eps) - 8.0 * w(r - eps) + w(r - 2.0 * eps))
-                / (12.0 * eps)
+            (-w(r + 2.0 * eps) + 8.0 * w(r + eps) - 8.0 * w(r - eps) + w(r - 2.0 * eps)) / (12.0 * eps)
         };
         if r + 2.0 * eps < h {
             let fd2 = fd(&|x| lucy_w::<2>(x, h));
@@ -278,11 +279,7 @@ fn lattice_density_matches_spec() {
 
 #[test]
 fn vdw_eos_numbers() {
-    let eos = VdwEos {
-        a: 2.0,
-        b: 0.5,
-        k: 1.0,
-    };
+    let eos = VdwEos { a: 2.0, b: 0.5, k: 1.0 };
     let tc = eos.critical_temperature();
     println!("T_c = {tc:.7}");
     assert!((tc - 8.0 * 2.0 / (27.0 * 0.5 * 1.0)).abs() < 1e-15);
@@ -290,15 +287,10 @@ fn vdw_eos_numbers() {
     assert!((eos.critical_density() - 1.0 / 1.5).abs() < 1e-15);
     assert_eq!(eos.pole_density(), 2.0);
 
-    let rho_l = eos
-        .zero_pressure_liquid_density(0.4)
-        .expect("a liquid exists at T 0.4");
+    let rho_l = eos.zero_pressure_liquid_density(0.4).expect("a liquid exists at T 0.4");
     let p_l = eos.pressure(rho_l, 0.4);
     println!("zero-pressure liquid density at T 0.4: {rho_l:.7}, p there = {p_l:.3e}");
-    assert!(
-        (rho_l - 1.7746).abs() < 1e-3,
-        "binodal density {rho_l}, spec 1.7746"
-    );
+    assert!((rho_l - 1.7746).abs() < 1e-3, "binodal density {rho_l}, spec 1.7746");
     assert!(p_l.abs() < 1e-9, "p(rho_l, 0.4) = {p_l:e}");
 
     let spin = eos.liquid_spinodal(0.4).expect("below T_c");
@@ -314,15 +306,7 @@ fn vdw_eos_numbers() {
     assert_eq!(eos.repulsive_pressure(0.0, 0.4), 0.0);
     assert!((eos.repulsive_pressure(1.75, 0.4) - 5.6).abs() < 1e-14);
     assert_eq!(eos.attractive_pressure(1.5), -4.5);
-    assert_eq!(
-        VdwEos {
-            a: 2.0,
-            b: 0.5,
-            k: 2.0
-        }
-        .repulsive_pressure(1.0, 0.4),
-        1.6
-    );
+    assert_eq!(VdwEos { a: 2.0, b: 0.5, k: 2.0 }.repulsive_pressure(1.0, 0.4), 1.6);
 
     // Sound speed (physics.md §9): c^2 = kT/(1-b rho)^2 - 2 a rho.
     let c2 = eos.sound_speed_sq(1.75, 0.4);
@@ -349,17 +333,11 @@ fn vdw_eos_numbers() {
 
 /// Random fluid particles in [lo, hi]^D plus a layer of wall particles near
 /// y = lo; ids are a random permutation (not the storage order).
-fn random_particles<const D: usize>(
-    rng: &mut Lcg,
-    n_fluid: usize,
-    n_wall: usize,
-    lo: f64,
-    hi: f64,
-) -> Particles<D> {
+fn random_particles<const D: usize>(rng: &mut Lcg, n_fluid: usize, n_wall: usize, lo: f64, hi: f64) -> Particles<D> {
     let n = n_fluid + n_wall;
     let ids = rng.permutation(n);
     let mut p = Particles::<D>::default();
-    for k in 0..n {
+    for (k, &id) in ids.iter().enumerate() {
         let (kind, x) = if k < n_fluid {
             (Kind::Fluid, rng.vector::<D>(lo, hi))
         } else {
@@ -369,7 +347,7 @@ fn random_particles<const D: usize>(
         };
         let v = rng.vector::<D>(-1.0, 1.0);
         p.push(
-            1000 + ids[k] as u64,
+            1000 + id as u64,
             kind,
             if kind == Kind::Fluid { 0 } else { -1 },
             1.0,
@@ -480,31 +458,19 @@ fn check_against_brute_force<const D: usize>(
     (n_short, n_long, n_wall)
 }
 
+/// Short, all and wall neighbour ids of one particle, in list order.
+type IdRows = (Vec<u64>, Vec<u64>, Vec<u64>);
+
 /// Neighbour ids of every fluid particle, keyed by its id, in list order.
-fn id_rows<const D: usize>(
-    p: &Particles<D>,
-    nl: &NeighborList,
-) -> HashMap<u64, (Vec<u64>, Vec<u64>, Vec<u64>)> {
+fn id_rows<const D: usize>(p: &Particles<D>, nl: &NeighborList) -> HashMap<u64, IdRows> {
     let ids = |row: &[u32]| row.iter().map(|&j| p.id[j as usize]).collect::<Vec<u64>>();
     (0..p.n_owned)
         .filter(|&i| p.is_fluid(i))
-        .map(|i| {
-            (
-                p.id[i],
-                (ids(nl.short(i)), ids(nl.all(i)), ids(nl.walls(i))),
-            )
-        })
+        .map(|i| (p.id[i], (ids(nl.short(i)), ids(nl.all(i)), ids(nl.walls(i)))))
         .collect()
 }
 
-fn neighbour_case<const D: usize>(
-    seed: u64,
-    n_fluid: usize,
-    n_wall: usize,
-    lo: f64,
-    hi: f64,
-    cut: Cutoffs,
-) {
+fn neighbour_case<const D: usize>(seed: u64, n_fluid: usize, n_wall: usize, lo: f64, hi: f64, cut: Cutoffs) {
     let mut rng = Lcg::new(seed);
     let p = random_particles::<D>(&mut rng, n_fluid, n_wall, lo, hi);
     // Storage order with wall and fluid interleaved.
@@ -514,10 +480,7 @@ fn neighbour_case<const D: usize>(
     let nl = build(&p, &cut, &origin);
     let (ns, nlong, nw) = check_against_brute_force(&p, &cut, &nl);
     println!("{D}D {n_fluid}+{n_wall} particles, cutoffs {cut:?}: {ns} short, {nlong} long, {nw} wall entries match brute force");
-    assert!(
-        ns > 0 && nw > 0,
-        "the case must exercise short and wall neighbours"
-    );
+    assert!(ns > 0 && nw > 0, "the case must exercise short and wall neighbours");
     if cut.long.is_some() {
         assert!(nlong > 0);
     } else {
@@ -608,11 +571,7 @@ fn pair_antisymmetry<const D: usize>(seed: u64) {
         // Artificial viscosity: symmetric exactly.
         let pi_ij = av.pair(2.5, &v_ij, &x_ij, r2_ij, rho_i, rho_j);
         let pi_ji = av.pair(2.5, &v_ji, &x_ji, r2_ji, rho_j, rho_i);
-        assert_eq!(
-            pi_ij.to_bits(),
-            pi_ji.to_bits(),
-            "Pi_ij {pi_ij:e} != Pi_ji {pi_ji:e}"
-        );
+        assert_eq!(pi_ij.to_bits(), pi_ji.to_bits(), "Pi_ij {pi_ij:e} != Pi_ji {pi_ji:e}");
         if pi_ij > 0.0 {
             n_av += 1;
         }
@@ -626,11 +585,7 @@ fn pair_antisymmetry<const D: usize>(seed: u64) {
             bits(&(-a_ji)),
             "isotropic_pair: a_ij {a_ij:?} != -a_ji {a_ji:?}"
         );
-        assert_eq!(
-            du_ij.to_bits(),
-            du_ji.to_bits(),
-            "isotropic_pair: du_ij != du_ji"
-        );
+        assert_eq!(du_ij.to_bits(), du_ji.to_bits(), "isotropic_pair: du_ij != du_ji");
 
         // Tensor pressure pair.
         let st_i = SMatrix::<f64, D, D>::from_fn(|_, _| rng.range(-1.0, 3.0));
@@ -642,11 +597,7 @@ fn pair_antisymmetry<const D: usize>(seed: u64) {
             bits(&(-t_ji)),
             "tensor_pair: a_ij {t_ij:?} != -a_ji {t_ji:?}"
         );
-        assert_eq!(
-            tu_ij.to_bits(),
-            tu_ji.to_bits(),
-            "tensor_pair: du_ij != du_ji"
-        );
+        assert_eq!(tu_ij.to_bits(), tu_ji.to_bits(), "tensor_pair: du_ij != du_ji");
 
         // Attraction with the long kernel (pairs up to H).
         let xk = xi + rng.in_ball::<D>(5.0);
@@ -655,27 +606,15 @@ fn pair_antisymmetry<const D: usize>(seed: u64) {
         let gl_ki = y_ki * long.dwdr_over_r(y_ki.norm());
         let (l_ik, lu_ik) = attraction.pair(&v_ij, &gl_ik);
         let (l_ki, lu_ki) = attraction.pair(&v_ji, &gl_ki);
-        assert_eq!(
-            bits(&l_ik),
-            bits(&(-l_ki)),
-            "Attraction::pair not antisymmetric"
-        );
-        assert_eq!(
-            lu_ik.to_bits(),
-            lu_ki.to_bits(),
-            "Attraction::pair du not symmetric"
-        );
+        assert_eq!(bits(&l_ik), bits(&(-l_ki)), "Attraction::pair not antisymmetric");
+        assert_eq!(lu_ik.to_bits(), lu_ki.to_bits(), "Attraction::pair du not symmetric");
 
         // Hoover core inside its range.
         let xc = xi + rng.in_ball::<D>(0.7);
         let (c_ic, c_ci) = (xi - xc, xc - xi);
         let f_ic = core.force(&c_ic, c_ic.norm_squared());
         let f_ci = core.force(&c_ci, c_ci.norm_squared());
-        assert_eq!(
-            bits(&f_ic),
-            bits(&(-f_ci)),
-            "HooverCore::force not antisymmetric"
-        );
+        assert_eq!(bits(&f_ic), bits(&(-f_ci)), "HooverCore::force not antisymmetric");
         if f_ic.norm() > 0.0 {
             n_core += 1;
         }
@@ -685,10 +624,7 @@ fn pair_antisymmetry<const D: usize>(seed: u64) {
         n_av > 500,
         "too few approaching pairs exercised the artificial viscosity: {n_av}"
     );
-    assert!(
-        n_core > 1900,
-        "too few core pairs with a non-zero force: {n_core}"
-    );
+    assert!(n_core > 1900, "too few core pairs with a non-zero force: {n_core}");
 }
 
 #[test]
@@ -709,8 +645,7 @@ fn momentum_conserved_to_round_off() {
     let mut id = 0u64;
     for ky in 0..ny {
         for kx in 0..nx {
-            let x =
-                SVector::<f64, 2>::new(kx as f64 * s, ky as f64 * s) + rng.vector::<2>(-0.12, 0.12);
+            let x = SVector::<f64, 2>::new(kx as f64 * s, ky as f64 * s) + rng.vector::<2>(-0.12, 0.12);
             let v = rng.vector::<2>(-0.3, 0.3);
             p.push(id, Kind::Fluid, 0, 1.0, x, v, 0.0);
             id += 1;
@@ -728,18 +663,7 @@ fn momentum_conserved_to_round_off() {
     let domain = Domain::serial();
     let lo = SVector::<f64, 2>::repeat(-50.0);
     let hi = SVector::<f64, 2>::repeat(60.0);
-    let mut sim = Simulation::new(
-        physics,
-        p,
-        &domain,
-        lo,
-        hi,
-        None,
-        0.01,
-        0.25,
-        false,
-        f64::INFINITY,
-    );
+    let mut sim = Simulation::new(physics, p, &domain, lo, hi, None, 0.01, 0.25, false, f64::INFINITY);
 
     let (f, f_abs) = total_force(&sim.particles);
     println!(
@@ -758,11 +682,7 @@ fn momentum_conserved_to_round_off() {
     let mut worst = 0.0f64;
     for _ in 0..100 {
         sim.step();
-        assert!(
-            sim.check_state().is_none(),
-            "state went bad at step {}",
-            sim.step
-        );
+        assert!(sim.check_state().is_none(), "state went bad at step {}", sim.step);
         let (pk, _) = total_momentum(&sim.particles);
         worst = worst.max((pk - p0).norm());
     }
@@ -809,11 +729,7 @@ center = [0.0, 0.0]
     let scene = dropmpi::scene::parse(&text, &[]).expect("scene parses");
     let setup = dropmpi::scene::validate::validate(scene).expect("scene is valid");
     let physics = build_physics::<2>(&setup.scene, setup.rho_liquid);
-    assert!(
-        physics.energy_mode()
-            && physics.viscosity.is_none()
-            && physics.artificial_viscosity.is_none()
-    );
+    assert!(physics.energy_mode() && physics.viscosity.is_none() && physics.artificial_viscosity.is_none());
     assert_eq!(physics.heat_capacity, 1.0);
     let particles = initial_particles::<2>(&setup, &physics).expect("initial particles");
     assert_eq!(particles.n_owned, 100);
@@ -851,11 +767,7 @@ center = [0.0, 0.0]
     let mut pot_max: f64 = 0.0;
     for _ in 0..steps {
         sim.step();
-        assert!(
-            sim.check_state().is_none(),
-            "state went bad at step {}",
-            sim.step
-        );
+        assert!(sim.check_state().is_none(), "state went bad at step {}", sim.step);
         let d = measure(&domain, &sim.particles, &sim.physics, &sim.neighbors, None);
         worst = worst.max((d.total_energy - e0.total_energy).abs());
         ke_max = ke_max.max(d.kinetic_energy);
@@ -878,15 +790,8 @@ center = [0.0, 0.0]
 fn energy_conserved_in_energy_mode() {
     let (e0, e1, worst, _) = energy_drift("", 1000, 0.005);
     let rel = (e1 - e0).abs() / e0.abs();
-    assert!(
-        rel < 1e-4,
-        "|E_end - E_0| / |E_0| = {rel:.3e} (E0 {e0}, E_end {e1})"
-    );
-    assert!(
-        worst / e0.abs() < 1e-4,
-        "worst energy error {:.3e}",
-        worst / e0.abs()
-    );
+    assert!(rel < 1e-4, "|E_end - E_0| / |E_0| = {rel:.3e} (E0 {e0}, E_end {e1})");
+    assert!(worst / e0.abs() < 1e-4, "worst energy error {:.3e}", worst / e0.abs());
 }
 
 #[test]
@@ -932,16 +837,13 @@ fn fourfold_mode_of_square_and_disk() {
         place: Placement::Center,
         gap: None,
     };
-    let disk_pts: Vec<[f64; 2]> = drop_lattice::<2>(&disk)
-        .iter()
-        .map(|x| [x[0], x[1]])
-        .collect();
+    let disk_pts: Vec<[f64; 2]> = drop_lattice::<2>(&disk).iter().map(|x| [x[0], x[1]]).collect();
     let m_disk = fourfold_mode(&disk_pts);
-    println!("m4: 20x20 square {m_square:.5} (rotated {m_rot:.5}); disk lattice of {} points {m_disk:.5}", disk_pts.len());
-    assert!(
-        (m_square - 0.43).abs() < 0.01,
-        "square m4 = {m_square}, spec 0.43"
+    println!(
+        "m4: 20x20 square {m_square:.5} (rotated {m_rot:.5}); disk lattice of {} points {m_disk:.5}",
+        disk_pts.len()
     );
+    assert!((m_square - 0.43).abs() < 0.01, "square m4 = {m_square}, spec 0.43");
     assert!(
         (m_rot - m_square).abs() < 1e-12,
         "m4 not rotation invariant: {m_rot} vs {m_square}"

@@ -23,12 +23,20 @@ impl Domain {
     /// A domain over an MPI communicator (the normal run).
     pub fn new(world: SimpleCommunicator) -> Self {
         let (rank, size) = (world.rank(), world.size());
-        Self { world: Some(world), rank, size }
+        Self {
+            world: Some(world),
+            rank,
+            size,
+        }
     }
 
     /// A single process without MPI (unit tests, relaxation inside tests).
     pub fn serial() -> Self {
-        Self { world: None, rank: 0, size: 1 }
+        Self {
+            world: None,
+            rank: 0,
+            size: 1,
+        }
     }
 
     pub fn is_root(&self) -> bool {

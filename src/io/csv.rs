@@ -13,11 +13,17 @@ impl CsvWriter {
     /// Create the file with its header on the root rank; other ranks hold none.
     pub fn create(path: &Path, header: &[String], is_root: bool) -> std::io::Result<Self> {
         if !is_root {
-            return Ok(Self { out: None, columns: header.len() });
+            return Ok(Self {
+                out: None,
+                columns: header.len(),
+            });
         }
         let mut out = BufWriter::new(File::create(path)?);
         writeln!(out, "{}", header.join(","))?;
-        Ok(Self { out: Some(out), columns: header.len() })
+        Ok(Self {
+            out: Some(out),
+            columns: header.len(),
+        })
     }
 
     /// Append a row. Values are written in Rust's shortest round-trip form,

@@ -42,7 +42,8 @@ pub fn write_snapshot<const D: usize>(
     let tmp = path.with_extension("h5.tmp");
     write_file(domain, &tmp, particles, physics, meta).map_err(|e| format!("{}: HDF5 error: {e}", tmp.display()))?;
     if domain.is_root() {
-        std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot rename to {}: {e}", tmp.display(), path.display()))?;
+        std::fs::rename(&tmp, path)
+            .map_err(|e| format!("{}: cannot rename to {}: {e}", tmp.display(), path.display()))?;
     }
     Ok(())
 }
@@ -72,7 +73,8 @@ fn write_file<const D: usize>(
     }
 
     let file = create_file(domain, path)?;
-    let attr_f64 = |name: &str, value: f64| -> hdf5::Result<()> { file.new_attr::<f64>().create(name)?.write_scalar(&value) };
+    let attr_f64 =
+        |name: &str, value: f64| -> hdf5::Result<()> { file.new_attr::<f64>().create(name)?.write_scalar(&value) };
     attr_f64("time", meta.time)?;
     file.new_attr::<u64>().create("step")?.write_scalar(&meta.step)?;
     file.new_attr::<u64>().create("dimension")?.write_scalar(&(D as u64))?;
@@ -115,7 +117,11 @@ fn write_file<const D: usize>(
     vectors!("velocity", p.velocity);
     column!("density", f64, |i: usize| p.density[i]);
     // The particle's vdW pressure p_s(rho, T) - a rho^2 (wall particles: 0).
-    column!("pressure", f64, |i: usize| if p.is_fluid(i) { p.pressure[i] + physics.eos.attractive_pressure(p.density[i]) } else { 0.0 });
+    column!("pressure", f64, |i: usize| if p.is_fluid(i) {
+        p.pressure[i] + physics.eos.attractive_pressure(p.density[i])
+    } else {
+        0.0
+    });
     column!("temperature", f64, |i: usize| p.temperature[i]);
     column!("internal_energy", f64, |i: usize| p.internal_energy[i]);
     Ok(())

@@ -20,7 +20,11 @@ impl Attraction {
 
     /// (acceleration per unit m_j, du/dt per unit m_j) of the pair.
     #[inline]
-    pub fn pair<const D: usize>(&self, v_ij: &SVector<f64, D>, grad_w_long: &SVector<f64, D>) -> (SVector<f64, D>, f64) {
+    pub fn pair<const D: usize>(
+        &self,
+        v_ij: &SVector<f64, D>,
+        grad_w_long: &SVector<f64, D>,
+    ) -> (SVector<f64, D>, f64) {
         (grad_w_long * (2.0 * self.a), -self.a * v_ij.dot(grad_w_long))
     }
 }

@@ -16,7 +16,14 @@ impl Conduction {
 
     /// Contribution of neighbour j to Q_i (before the -kappa factor).
     #[inline]
-    pub fn flux_pair<const D: usize>(m_j: f64, rho_i: f64, rho_j: f64, t_i: f64, t_j: f64, grad_w: &SVector<f64, D>) -> SVector<f64, D> {
+    pub fn flux_pair<const D: usize>(
+        m_j: f64,
+        rho_i: f64,
+        rho_j: f64,
+        t_i: f64,
+        t_j: f64,
+        grad_w: &SVector<f64, D>,
+    ) -> SVector<f64, D> {
         grad_w * (m_j / (0.5 * (rho_i + rho_j)) * (t_j - t_i))
     }
 

@@ -91,7 +91,11 @@ impl<const D: usize> Physics<D> {
     pub fn cutoffs(&self) -> Cutoffs {
         Cutoffs {
             short: self.short.h,
-            long: if self.attraction.is_some() || self.needs_long_density() { self.long.map(|k| k.h) } else { None },
+            long: if self.attraction.is_some() || self.needs_long_density() {
+                self.long.map(|k| k.h)
+            } else {
+                None
+            },
             wall: self.wall.map(|w| w.core.range),
         }
     }
@@ -165,6 +169,21 @@ impl<const D: usize> Physics<D> {
         }
     }
 
+    /// Energy mode: temperature and repulsive pressure of owned fluid
+    /// particles from the current u (after the closing half kick), so that
+    /// output and the next step limit see the corrected state.
+    pub fn refresh_temperature(&self, p: &mut Particles<D>) {
+        for i in 0..p.n_owned {
+            if p.kind[i] != Kind::Fluid {
+                continue;
+            }
+            let rho_star = self.caloric_density_of(p, i);
+            let temperature = (p.internal_energy[i] + self.eos.a * rho_star) / self.heat_capacity;
+            p.temperature[i] = temperature;
+            p.pressure[i] = self.eos.repulsive_pressure(p.density[i], temperature);
+        }
+    }
+
     /// Pass 2 (only with conduction): the heat flux Q_i / rho_i^2.
     pub fn heat_flux_pass(&self, p: &mut Particles<D>, nl: &NeighborList) {
         let Some(cond) = &self.conduction else { return };
@@ -178,7 +197,14 @@ impl<const D: usize> Physics<D> {
                 let j = j as usize;
                 let x_ij = xi - p.position[j];
                 let grad_w = x_ij * self.short.dwdr_over_r(x_ij.norm());
-                q += Conduction::flux_pair(p.mass[j], p.density[i], p.density[j], p.temperature[i], p.temperature[j], &grad_w);
+                q += Conduction::flux_pair(
+                    p.mass[j],
+                    p.density[i],
+                    p.density[j],
+                    p.temperature[i],
+                    p.temperature[j],
+                    &grad_w,
+                );
             }
             let rho = p.density[i];
             p.heat_flux_over_rho2[i] = q * (-cond.kappa / (rho * rho));
@@ -221,7 +247,8 @@ impl<const D: usize> Physics<D> {
                 if energy_mode {
                     du += du_pair * m_j;
                     if self.conduction.is_some() {
-                        du += m_j * Conduction::heating_pair(&p.heat_flux_over_rho2[i], &p.heat_flux_over_rho2[j], &grad_w);
+                        du += m_j
+                            * Conduction::heating_pair(&p.heat_flux_over_rho2[i], &p.heat_flux_over_rho2[j], &grad_w);
                     }
                 }
                 if let Some(ac) = &self.anti_clumping {

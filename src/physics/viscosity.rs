@@ -20,7 +20,11 @@ impl Viscosity {
 
     /// Velocity-gradient contribution of neighbour j (before the 1/rho_i factor).
     #[inline]
-    pub fn gradient_pair<const D: usize>(m_j: f64, v_ji: &SVector<f64, D>, grad_w: &SVector<f64, D>) -> SMatrix<f64, D, D> {
+    pub fn gradient_pair<const D: usize>(
+        m_j: f64,
+        v_ji: &SVector<f64, D>,
+        grad_w: &SVector<f64, D>,
+    ) -> SMatrix<f64, D, D> {
         (v_ji * m_j) * grad_w.transpose()
     }
 

@@ -9,7 +9,13 @@ use nalgebra::SVector;
 pub fn lattice_density(dimension: usize, spacing: f64, h: f64, mass: f64) -> f64 {
     let reach = (h / spacing).ceil() as i64;
     let mut sum = 0.0;
-    let w = |r: f64| if dimension == 2 { lucy_w::<2>(r, h) } else { lucy_w::<3>(r, h) };
+    let w = |r: f64| {
+        if dimension == 2 {
+            lucy_w::<2>(r, h)
+        } else {
+            lucy_w::<3>(r, h)
+        }
+    };
     let z_reach = if dimension == 3 { reach } else { 0 };
     for kz in -z_reach..=z_reach {
         for ky in -reach..=reach {
@@ -85,5 +91,7 @@ pub fn centroid<const D: usize>(points: &[SVector<f64, D>]) -> SVector<f64, D> {
 
 /// Smallest and largest coordinate of the points along `axis`.
 pub fn extent<const D: usize>(points: &[SVector<f64, D>], axis: usize) -> (f64, f64) {
-    points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[axis]), hi.max(p[axis])))
+    points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+        (lo.min(p[axis]), hi.max(p[axis]))
+    })
 }

@@ -23,7 +23,12 @@ pub struct SceneError {
 
 impl SceneError {
     pub fn new(key: &str, message: &str, allowed: &str) -> Self {
-        Self { file: String::new(), key: key.into(), message: message.into(), allowed: allowed.into() }
+        Self {
+            file: String::new(),
+            key: key.into(),
+            message: message.into(),
+            allowed: allowed.into(),
+        }
     }
 
     pub fn in_file(mut self, file: &str) -> Self {
@@ -36,7 +41,14 @@ impl fmt::Display for SceneError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         // One line, always: messages from the TOML parser may hold newlines.
         let message = self.message.replace('\n', " ");
-        write!(f, "{}: {}: {}; allowed: {}", self.file, self.key, message.trim(), self.allowed)
+        write!(
+            f,
+            "{}: {}: {}; allowed: {}",
+            self.file,
+            self.key,
+            message.trim(),
+            self.allowed
+        )
     }
 }
 
@@ -45,9 +57,16 @@ impl std::error::Error for SceneError {}
 /// Read, override and parse a scene file, then validate it.
 pub fn load(path: &str, overrides: &[String]) -> Result<validate::Setup, SceneError> {
     let text = std::fs::read_to_string(path).map_err(|e| {
-        SceneError::new("(file)", &format!("cannot read the scene: {e}"), "a readable TOML scene file").in_file(path)
+        SceneError::new(
+            "(file)",
+            &format!("cannot read the scene: {e}"),
+            "a readable TOML scene file",
+        )
+        .in_file(path)
     })?;
-    parse(&text, overrides).and_then(validate::validate).map_err(|e| e.in_file(path))
+    parse(&text, overrides)
+        .and_then(validate::validate)
+        .map_err(|e| e.in_file(path))
 }
 
 /// Parse scene text with `key.path=value` overrides applied (no validation).
@@ -90,7 +109,13 @@ fn toml_error(text: &str, err: &toml::de::Error) -> SceneError {
             .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
         let line = text[start..].lines().next().unwrap_or("");
         let full_line = text[..start].rsplit('\n').next().unwrap_or("").to_string() + line;
-        let name = full_line.split('=').next().unwrap_or("").trim().trim_matches(|c| c == '[' || c == ']').trim();
+        let name = full_line
+            .split('=')
+            .next()
+            .unwrap_or("")
+            .trim()
+            .trim_matches(|c| c == '[' || c == ']')
+            .trim();
         key = match (section, full_line.contains('=')) {
             (Some(s), true) => format!("{s}.{name}"),
             (Some(s), false) => s,
@@ -98,7 +123,11 @@ fn toml_error(text: &str, err: &toml::de::Error) -> SceneError {
             (None, false) => key,
         };
     }
-    let message = if line_no > 0 { format!("line {line_no}: {}", err.message()) } else { err.message().to_string() };
+    let message = if line_no > 0 {
+        format!("line {line_no}: {}", err.message())
+    } else {
+        err.message().to_string()
+    };
     SceneError::new(&key, &message, "the keys and types listed in docs/user-guide.md")
 }
 
@@ -115,7 +144,11 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Scene
     };
     let segments: Vec<&str> = path.trim().split('.').collect();
     if segments.iter().any(|s| s.is_empty()) {
-        return Err(SceneError::new("--set", &format!("'{path}' has an empty segment"), allowed));
+        return Err(SceneError::new(
+            "--set",
+            &format!("'{path}' has an empty segment"),
+            allowed,
+        ));
     }
     let mut root = toml::Value::Table(std::mem::take(table));
     let result = set_path(&mut root, &segments, value, path, allowed);
@@ -125,7 +158,13 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Scene
     result
 }
 
-fn set_path(node: &mut toml::Value, segments: &[&str], value: toml::Value, path: &str, allowed: &str) -> Result<(), SceneError> {
+fn set_path(
+    node: &mut toml::Value,
+    segments: &[&str],
+    value: toml::Value,
+    path: &str,
+    allowed: &str,
+) -> Result<(), SceneError> {
     let (seg, rest) = (segments[0], &segments[1..]);
     let child = match node {
         toml::Value::Table(t) => {
@@ -133,15 +172,20 @@ fn set_path(node: &mut toml::Value, segments: &[&str], value: toml::Value, path:
                 t.insert(seg.to_string(), value);
                 return Ok(());
             }
-            t.entry(seg.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            t.entry(seg.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
         }
         toml::Value::Array(a) => {
-            let index: usize = seg
-                .parse()
-                .map_err(|_| SceneError::new("--set", &format!("'{seg}' in '{path}' is not an array index"), allowed))?;
+            let index: usize = seg.parse().map_err(|_| {
+                SceneError::new("--set", &format!("'{seg}' in '{path}' is not an array index"), allowed)
+            })?;
             let len = a.len();
             let slot = a.get_mut(index).ok_or_else(|| {
-                SceneError::new("--set", &format!("index {index} in '{path}' is out of range (length {len})"), allowed)
+                SceneError::new(
+                    "--set",
+                    &format!("index {index} in '{path}' is out of range (length {len})"),
+                    allowed,
+                )
             })?;
             if rest.is_empty() {
                 *slot = value;
@@ -149,7 +193,13 @@ fn set_path(node: &mut toml::Value, segments: &[&str], value: toml::Value, path:
             }
             slot
         }
-        _ => return Err(SceneError::new("--set", &format!("'{path}' goes through a value that is not a table"), allowed)),
+        _ => {
+            return Err(SceneError::new(
+                "--set",
+                &format!("'{path}' goes through a value that is not a table"),
+                allowed,
+            ))
+        }
     };
     set_path(child, rest, value, path, allowed)
 }

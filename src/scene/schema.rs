@@ -132,7 +132,12 @@ pub struct TimeStep {
 
 impl Default for TimeStep {
     fn default() -> Self {
-        Self { mode: TimeStepMode::Adaptive, dt: default_dt(), dt_max: None, cfl: default_cfl() }
+        Self {
+            mode: TimeStepMode::Adaptive,
+            dt: default_dt(),
+            dt_max: None,
+            cfl: default_cfl(),
+        }
     }
 }
 
@@ -321,7 +326,8 @@ pub struct WallSection {
     /// Core range sigma.
     #[serde(default = "default_one")]
     pub range: f64,
-    /// Spacing of the wall particles along a row, and between rows.
+    /// Spacing of the wall particles along a row (rows are half of it apart,
+    /// see scene/wall.rs ROW_GAP_FRACTION).
     #[serde(default = "default_wall_spacing")]
     pub spacing: f64,
     /// Number of staggered rows.

@@ -32,7 +32,9 @@ pub fn parse_quantity(key: &str, text: &str, kind: Quantity) -> Result<f64, Scen
     if parts.next().is_some() {
         return Err(bad(&format!("'{text}' is not 'value unit'")));
     }
-    let value: f64 = number.parse().map_err(|_| bad(&format!("'{number}' is not a number")))?;
+    let value: f64 = number
+        .parse()
+        .map_err(|_| bad(&format!("'{number}' is not a number")))?;
     if !value.is_finite() || value <= 0.0 {
         return Err(bad(&format!("'{text}' must be positive")));
     }

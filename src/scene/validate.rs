@@ -33,13 +33,21 @@ fn non_negative(key: &str, value: f64) -> Result<(), SceneError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(err(key, format!("{value} is negative or not finite"), "a finite number >= 0"))
+        Err(err(
+            key,
+            format!("{value} is negative or not finite"),
+            "a finite number >= 0",
+        ))
     }
 }
 
 fn vector(key: &str, values: &[f64], dimension: usize) -> Result<(), SceneError> {
     if values.len() != dimension {
-        return Err(err(key, format!("has {} values", values.len()), &format!("{dimension} numbers (one per axis)")));
+        return Err(err(
+            key,
+            format!("has {} values", values.len()),
+            &format!("{dimension} numbers (one per axis)"),
+        ));
     }
     if values.iter().any(|v| !v.is_finite()) {
         return Err(err(key, "holds a value that is not finite".into(), "finite numbers"));
@@ -49,14 +57,24 @@ fn vector(key: &str, values: &[f64], dimension: usize) -> Result<(), SceneError>
 
 fn range_pair(key: &str, values: &[f64]) -> Result<(), SceneError> {
     if values.len() != 2 || !(values[0] < values[1]) || values.iter().any(|v| !v.is_finite()) {
-        return Err(err(key, format!("{values:?} is not [min, max] with min < max"), "[min, max], finite, min < max"));
+        return Err(err(
+            key,
+            format!("{values:?} is not [min, max] with min < max"),
+            "[min, max], finite, min < max",
+        ));
     }
     Ok(())
 }
 
 /// The spacings whose lattice density lies between the liquid spinodal and
 /// 0.99 of the pole: (smallest, largest) allowed spacing.
-pub fn liquid_spacing_window(dimension: usize, eos: &VdwEos, temperature: f64, h: f64, mass: f64) -> Option<(f64, f64)> {
+pub fn liquid_spacing_window(
+    dimension: usize,
+    eos: &VdwEos,
+    temperature: f64,
+    h: f64,
+    mass: f64,
+) -> Option<(f64, f64)> {
     let spinodal = eos.liquid_spinodal(temperature)?;
     let pole = 0.99 * eos.pole_density();
     let density = |s: f64| lattice_density(dimension, s, h, mass);
@@ -93,11 +111,21 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
         return Err(err("output.diagnostics_every", "is 0".into(), "a whole number >= 1"));
     }
     if !(scene.run.density_limit > 0.0 && scene.run.density_limit < 1.0) {
-        return Err(err("run.density_limit", format!("{} is outside (0, 1)", scene.run.density_limit), "a fraction of the pole density 1/b in (0, 1), default 0.99"));
+        return Err(err(
+            "run.density_limit",
+            format!("{} is outside (0, 1)", scene.run.density_limit),
+            "a fraction of the pole density 1/b in (0, 1), default 0.99",
+        ));
     }
     // ---- material ----
     let m = &scene.material;
-    for (key, v) in [("material.a", m.a), ("material.b", m.b), ("material.k", m.k), ("material.mass", m.mass), ("material.h", m.h)] {
+    for (key, v) in [
+        ("material.a", m.a),
+        ("material.b", m.b),
+        ("material.k", m.k),
+        ("material.mass", m.mass),
+        ("material.h", m.h),
+    ] {
         positive(key, v)?;
     }
     let h_long = m.h_long();
@@ -113,7 +141,10 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
     if !(m.temperature > 0.0 && m.temperature < t_c) {
         return Err(err(
             "material.temperature",
-            format!("T = {} is not below the critical temperature T_c = {t_c:.5}", m.temperature),
+            format!(
+                "T = {} is not below the critical temperature T_c = {t_c:.5}",
+                m.temperature
+            ),
             &format!("0 < T < {t_c:.5} (T_c = 8a/(27bk))"),
         ));
     }
@@ -127,7 +158,11 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
     // ---- time ----
     positive("time.dt", scene.time.dt)?;
     if !(scene.time.cfl > 0.0 && scene.time.cfl <= 1.0) {
-        return Err(err("time.cfl", format!("{} is outside (0, 1]", scene.time.cfl), "0 < cfl <= 1 (default 0.25)"));
+        return Err(err(
+            "time.cfl",
+            format!("{} is outside (0, 1]", scene.time.cfl),
+            "0 < cfl <= 1 (default 0.25)",
+        ));
     }
     if let Some(cap) = scene.time.dt_max {
         positive("time.dt_max", cap)?;
@@ -135,13 +170,21 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
     if let Some(relax) = &scene.relax {
         positive("relax.dt", relax.dt)?;
         if !(relax.damping >= 0.0 && relax.damping < 1.0) {
-            return Err(err("relax.damping", format!("{} is outside [0, 1)", relax.damping), "a fraction in [0, 1), default 0.01"));
+            return Err(err(
+                "relax.damping",
+                format!("{} is outside [0, 1)", relax.damping),
+                "a fraction in [0, 1), default 0.01",
+            ));
         }
     }
     // ---- effects ----
     if let Some(v) = &scene.viscosity {
         if v.shear.is_some() && v.kinematic.is_some() {
-            return Err(err("viscosity", "sets both shear and kinematic".into(), "one of viscosity.shear (eta) or viscosity.kinematic (nu)"));
+            return Err(err(
+                "viscosity",
+                "sets both shear and kinematic".into(),
+                "one of viscosity.shear (eta) or viscosity.kinematic (nu)",
+            ));
         }
         if let Some(s) = v.shear {
             non_negative("viscosity.shear", s)?;
@@ -158,7 +201,11 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
         non_negative("anti_clumping.strength", ac.strength)?;
         positive("anti_clumping.range", ac.range)?;
         if ac.range > m.h {
-            return Err(err("anti_clumping.range", format!("{} is larger than h = {}", ac.range, m.h), "0 < range <= h"));
+            return Err(err(
+                "anti_clumping.range",
+                format!("{} is larger than h = {}", ac.range, m.h),
+                "0 < range <= h",
+            ));
         }
     }
     if let Some(c) = &scene.conduction {
@@ -174,7 +221,11 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
     if let Some(t) = &scene.thermostat {
         if let Some(temp) = t.temperature {
             if !(temp > 0.0 && temp < t_c) {
-                return Err(err("thermostat.temperature", format!("T = {temp} is not in (0, T_c)"), &format!("0 < T < {t_c:.5}")));
+                return Err(err(
+                    "thermostat.temperature",
+                    format!("T = {temp} is not in (0, T_c)"),
+                    &format!("0 < T < {t_c:.5}"),
+                ));
             }
         }
     }
@@ -189,7 +240,13 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
         match (&w.z, d) {
             (Some(z), 3) => range_pair("wall.z", z)?,
             (None, 3) => return Err(err("wall.z", "is missing in a 3D scene".into(), "[min, max] along z")),
-            (Some(_), _) => return Err(err("wall.z", "is given in a 2D scene".into(), "wall.z only when dimension = 3")),
+            (Some(_), _) => {
+                return Err(err(
+                    "wall.z",
+                    "is given in a 2D scene".into(),
+                    "wall.z only when dimension = 3",
+                ))
+            }
             (None, _) => {}
         }
         if !w.y.is_finite() {
@@ -205,12 +262,20 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
         vector("domain.min", &dom.min, d)?;
         vector("domain.max", &dom.max, d)?;
         if dom.min.iter().zip(&dom.max).any(|(a, b)| !(a < b)) {
-            return Err(err("domain", "min is not below max on every axis".into(), "domain.min[k] < domain.max[k]"));
+            return Err(err(
+                "domain",
+                "min is not below max on every axis".into(),
+                "domain.min[k] < domain.max[k]",
+            ));
         }
     }
     // ---- drops ----
     if scene.drops.is_empty() {
-        return Err(err("drop", "no [[drop]] is given".into(), "at least one [[drop]] table"));
+        return Err(err(
+            "drop",
+            "no [[drop]] is given".into(),
+            "at least one [[drop]] table",
+        ));
     }
     let window = liquid_spacing_window(d, &eos, m.temperature, m.h, m.mass);
     for (k, drop) in scene.drops.iter().enumerate() {
@@ -225,7 +290,10 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
                 let rho = lattice_density(d, drop.spacing, m.h, m.mass);
                 return Err(err(
                     &key("spacing"),
-                    format!("{} gives a lattice density {rho:.4} outside the liquid window", drop.spacing),
+                    format!(
+                        "{} gives a lattice density {rho:.4} outside the liquid window",
+                        drop.spacing
+                    ),
                     &format!(
                         "{lo:.4} < spacing < {hi:.4} at T = {}, h = {} (density between the spinodal {:.4} and 0.99/b)",
                         m.temperature,
@@ -237,30 +305,62 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
         }
         match drop.shape {
             Shape::Block => {
-                let n = drop.n.as_ref().ok_or_else(|| err(&key("n"), "is missing for a block".into(), &format!("{d} particle counts, e.g. n = [20, 20]")))?;
-                if n.len() != d || n.iter().any(|&c| c == 0) {
-                    return Err(err(&key("n"), format!("{n:?} is not {d} counts >= 1"), &format!("{d} whole numbers >= 1")));
+                let n = drop.n.as_ref().ok_or_else(|| {
+                    err(
+                        &key("n"),
+                        "is missing for a block".into(),
+                        &format!("{d} particle counts, e.g. n = [20, 20]"),
+                    )
+                })?;
+                if n.len() != d || n.contains(&0) {
+                    return Err(err(
+                        &key("n"),
+                        format!("{n:?} is not {d} counts >= 1"),
+                        &format!("{d} whole numbers >= 1"),
+                    ));
                 }
                 if drop.diameter.is_some() {
-                    return Err(err(&key("diameter"), "is given for a block".into(), "diameter only with shape = \"disk\""));
+                    return Err(err(
+                        &key("diameter"),
+                        "is given for a block".into(),
+                        "diameter only with shape = \"disk\"",
+                    ));
                 }
             }
             Shape::Disk => {
-                let dia = drop.diameter.ok_or_else(|| err(&key("diameter"), "is missing for a disk".into(), "a diameter > spacing"))?;
+                let dia = drop
+                    .diameter
+                    .ok_or_else(|| err(&key("diameter"), "is missing for a disk".into(), "a diameter > spacing"))?;
                 if !(dia.is_finite() && dia > drop.spacing) {
-                    return Err(err(&key("diameter"), format!("{dia} is not larger than the spacing"), "a diameter > spacing"));
+                    return Err(err(
+                        &key("diameter"),
+                        format!("{dia} is not larger than the spacing"),
+                        "a diameter > spacing",
+                    ));
                 }
                 if drop.n.is_some() {
-                    return Err(err(&key("n"), "is given for a disk".into(), "n only with shape = \"block\""));
+                    return Err(err(
+                        &key("n"),
+                        "is given for a disk".into(),
+                        "n only with shape = \"block\"",
+                    ));
                 }
             }
         }
         match drop.place {
             Placement::OnWall if scene.wall.is_none() => {
-                return Err(err(&key("place"), "is \"on_wall\" but the scene has no [wall]".into(), "\"center\" or \"touch_previous\", or add [wall]"));
+                return Err(err(
+                    &key("place"),
+                    "is \"on_wall\" but the scene has no [wall]".into(),
+                    "\"center\" or \"touch_previous\", or add [wall]",
+                ));
             }
             Placement::TouchPrevious if k == 0 => {
-                return Err(err(&key("place"), "is \"touch_previous\" on the first drop".into(), "\"center\" or \"on_wall\" for drop 0"));
+                return Err(err(
+                    &key("place"),
+                    "is \"touch_previous\" on the first drop".into(),
+                    "\"center\" or \"on_wall\" for drop 0",
+                ));
             }
             _ => {}
         }
@@ -275,8 +375,20 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
     };
     // ---- run length ----
     match (scene.run.steps, scene.run.end_time) {
-        (Some(_), Some(_)) => return Err(err("run", "sets both steps and end_time".into(), "one of run.steps, run.end_time (or units.end)")),
-        (None, None) => return Err(err("run", "sets neither steps nor end_time".into(), "one of run.steps, run.end_time (or units.end)")),
+        (Some(_), Some(_)) => {
+            return Err(err(
+                "run",
+                "sets both steps and end_time".into(),
+                "one of run.steps, run.end_time (or units.end)",
+            ))
+        }
+        (None, None) => {
+            return Err(err(
+                "run",
+                "sets neither steps nor end_time".into(),
+                "one of run.steps, run.end_time (or units.end)",
+            ))
+        }
         (None, Some(t)) => positive("run.end_time", t)?,
         (Some(_), None) => {}
     }
@@ -286,12 +398,37 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
         if scene.time.dt > limit {
             return Err(err(
                 "time.dt",
-                format!("fixed dt {} is above the stability limit {limit:.4} of the initial state", scene.time.dt),
+                format!(
+                    "fixed dt {} is above the stability limit {limit:.4} of the initial state",
+                    scene.time.dt
+                ),
                 &format!("dt <= {limit:.4}, or time.mode = \"adaptive\""),
             ));
         }
     }
-    Ok(Setup { scene, units: unit_map, rho_liquid })
+    if let Some(relax) = &scene.relax {
+        // Relaxation starts at rest; only the sound-speed and viscous limits apply.
+        let mut at_rest = scene.clone();
+        for d in &mut at_rest.drops {
+            d.velocity = None;
+        }
+        let limit = initial_step_limit(&at_rest, &eos, rho_liquid);
+        if relax.dt > limit {
+            return Err(err(
+                "relax.dt",
+                format!(
+                    "{} is above the stability limit {limit:.4} of the drops at rest",
+                    relax.dt
+                ),
+                &format!("relax.dt <= {limit:.4}"),
+            ));
+        }
+    }
+    Ok(Setup {
+        scene,
+        units: unit_map,
+        rho_liquid,
+    })
 }
 
 /// The time-step limit of physics.md §9 for the initial state, estimated from
@@ -300,7 +437,11 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
 pub fn initial_step_limit(scene: &Scene, eos: &VdwEos, rho_liquid: f64) -> f64 {
     let m = &scene.material;
     let h_e = 0.5 * m.h;
-    let temperature = scene.thermostat.as_ref().and_then(|t| t.temperature).unwrap_or(m.temperature);
+    let temperature = scene
+        .thermostat
+        .as_ref()
+        .and_then(|t| t.temperature)
+        .unwrap_or(m.temperature);
     let mut c_max: f64 = eos.sound_speed_sq(rho_liquid, temperature).sqrt();
     let mut v_max: f64 = 0.0;
     for drop in &scene.drops {
@@ -333,8 +474,13 @@ fn check_same(key: &str, given: Option<f64>, derived: f64) -> Result<(), SceneEr
 }
 
 fn resolve_units(scene: &mut Scene, u: &Units, rho_liquid: f64) -> Result<UnitMap, SceneError> {
-    let (mut rho_p, mut gamma_p, mut nu_p) = units::liquid_properties(&u.liquid)
-        .ok_or_else(|| err("units.liquid", format!("'{}' is not a known liquid", u.liquid), "\"water\" (or give density, surface_tension and kinematic_viscosity)"))?;
+    let (mut rho_p, mut gamma_p, mut nu_p) = units::liquid_properties(&u.liquid).ok_or_else(|| {
+        err(
+            "units.liquid",
+            format!("'{}' is not a known liquid", u.liquid),
+            "\"water\" (override its properties with units.density, units.surface_tension, units.kinematic_viscosity)",
+        )
+    })?;
     if let Some(s) = &u.density {
         rho_p = units::parse_quantity("units.density", s, Quantity::Density)?;
     }
@@ -358,11 +504,20 @@ fn resolve_units(scene: &mut Scene, u: &Units, rho_liquid: f64) -> Result<UnitMa
             g
         }
         None => units::model_surface_tension(d, m.temperature, m.h).ok_or_else(|| {
-            let known: Vec<String> = units::SURFACE_TENSION_TABLE.iter().map(|e| format!("(d {}, T {}, h {})", e.0, e.1, e.2)).collect();
+            let known: Vec<String> = units::SURFACE_TENSION_TABLE
+                .iter()
+                .map(|e| format!("(d {}, T {}, h {})", e.0, e.1, e.2))
+                .collect();
             err(
                 "units.model_surface_tension",
-                format!("no measured model surface tension for d = {d}, T = {}, h = {}", m.temperature, m.h),
-                &format!("a scene at one of {} or an explicit units.model_surface_tension", known.join(", ")),
+                format!(
+                    "no measured model surface tension for d = {d}, T = {}, h = {}",
+                    m.temperature, m.h
+                ),
+                &format!(
+                    "a scene at one of {} or an explicit units.model_surface_tension",
+                    known.join(", ")
+                ),
             )
         })?,
     };
@@ -374,7 +529,17 @@ fn resolve_units(scene: &mut Scene, u: &Units, rho_liquid: f64) -> Result<UnitMa
     } else {
         2.0 * (3.0 * volume / (4.0 * std::f64::consts::PI)).cbrt()
     };
-    let map = units::match_groups(diameter_p, speed_p, rho_p, gamma_p, nu_p, g_p, reduced_diameter, rho_liquid, gamma);
+    let map = units::match_groups(
+        diameter_p,
+        speed_p,
+        rho_p,
+        gamma_p,
+        nu_p,
+        g_p,
+        reduced_diameter,
+        rho_liquid,
+        gamma,
+    );
     // Write the derived values into the scene (so scene.toml is complete).
     let mut velocity = vec![0.0; d];
     velocity[1] = -map.speed;
@@ -390,7 +555,11 @@ fn resolve_units(scene: &mut Scene, u: &Units, rho_liquid: f64) -> Result<UnitMa
     }
     if let Some(v) = &mut scene.viscosity {
         if v.shear.is_some() {
-            return Err(err("viscosity.shear", "is set, but [units] derives the viscosity from the Reynolds number".into(), "leave viscosity.shear out when [units] is given"));
+            return Err(err(
+                "viscosity.shear",
+                "is set, but [units] derives the viscosity from the Reynolds number".into(),
+                "leave viscosity.shear out when [units] is given",
+            ));
         }
         check_same("viscosity.kinematic", v.kinematic, map.kinematic_viscosity)?;
         v.kinematic = Some(map.kinematic_viscosity);
@@ -399,7 +568,11 @@ fn resolve_units(scene: &mut Scene, u: &Units, rho_liquid: f64) -> Result<UnitMa
         let end_s = units::parse_quantity("units.end", end, Quantity::Time)?;
         let reduced_end = end_s / map.time;
         if scene.run.steps.is_some() {
-            return Err(err("run.steps", "is set together with units.end".into(), "one of run.steps, run.end_time, units.end"));
+            return Err(err(
+                "run.steps",
+                "is set together with units.end".into(),
+                "one of run.steps, run.end_time, units.end",
+            ));
         }
         check_same("run.end_time", scene.run.end_time, reduced_end)?;
         scene.run.end_time = Some(reduced_end);

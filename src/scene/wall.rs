@@ -18,7 +18,11 @@ pub fn wall_particles<const D: usize>(wall: &WallSection) -> Vec<SVector<f64, D>
     let s = wall.spacing;
     let count = |lo: f64, hi: f64| ((hi - lo) / s).floor() as usize + 1;
     let nx = count(wall.x[0], wall.x[1]);
-    let nz = if D == 3 { wall.z.as_ref().map(|z| count(z[0], z[1])).unwrap_or(1) } else { 1 };
+    let nz = if D == 3 {
+        wall.z.as_ref().map(|z| count(z[0], z[1])).unwrap_or(1)
+    } else {
+        1
+    };
     let mut out = Vec::with_capacity(wall.rows * nx * nz);
     for row in 0..wall.rows {
         let shift = if row % 2 == 1 { 0.5 * s } else { 0.0 };
@@ -31,8 +35,11 @@ pub fn wall_particles<const D: usize>(wall: &WallSection) -> Vec<SVector<f64, D>
                 }
                 x[1] = wall.y - row as f64 * s * ROW_GAP_FRACTION;
                 if D == 3 {
-                    let z0 = wall.z.as_ref().map(|z| z[0]).unwrap_or(0.0);
-                    x[2] = z0 + kz as f64 * s + shift;
+                    let z = wall.z.as_ref().expect("validated: a 3D wall has z");
+                    x[2] = z[0] + kz as f64 * s + shift;
+                    if x[2] > z[1] {
+                        continue;
+                    }
                 }
                 out.push(x);
             }
@@ -51,7 +58,10 @@ pub fn wall_bottom(wall: &WallSection) -> f64 {
 /// in one wall cell the maximum of the summed potential along the normal is
 /// found; the barrier is the smallest of those maxima.
 pub fn wall_barrier(dimension: usize, wall: &WallSection) -> f64 {
-    let core = HooverCore { strength: wall.strength, range: wall.range };
+    let core = HooverCore {
+        strength: wall.strength,
+        range: wall.range,
+    };
     let s = wall.spacing;
     // An infinite wall patch: enough columns around the origin to cover the core range.
     let reach = (wall.range / s).ceil() as i64 + 2;
@@ -75,7 +85,11 @@ pub fn wall_barrier(dimension: usize, wall: &WallSection) -> f64 {
     for iz in 0..z_samples {
         for ix in 0..samples {
             let px = s * ix as f64 / samples as f64;
-            let pz = if dimension == 3 { s * iz as f64 / samples as f64 } else { 0.0 };
+            let pz = if dimension == 3 {
+                s * iz as f64 / samples as f64
+            } else {
+                0.0
+            };
             let mut peak: f64 = 0.0;
             for iy in 0..=y_steps {
                 let py = y_bottom + (y_top - y_bottom) * iy as f64 / y_steps as f64;
