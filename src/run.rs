@@ -42,6 +42,34 @@ pub enum RunError {
     Io(String),
 }
 
+/// Where the wall is, for the behind-the-wall check.
+#[derive(Clone, Copy, Debug)]
+pub struct WallFootprint {
+    pub bottom: f64,
+    pub x: [f64; 2],
+    pub z: Option<[f64; 2]>,
+}
+
+impl WallFootprint {
+    fn from_scene(w: &crate::scene::schema::WallSection) -> Self {
+        Self {
+            bottom: wall_bottom(w),
+            x: [w.x[0], w.x[1]],
+            z: w.z.as_ref().map(|z| [z[0], z[1]]),
+        }
+    }
+
+    /// Is a point behind (below and over) the wall?
+    fn behind<const D: usize>(&self, x: &SVector<f64, D>) -> bool {
+        let over_x = x[0] >= self.x[0] && x[0] <= self.x[1];
+        let over_z = match (self.z, D) {
+            (Some(z), 3) => x[2] >= z[0] && x[2] <= z[1],
+            _ => true,
+        };
+        x[1] < self.bottom && over_x && over_z
+    }
+}
+
 /// A state check that failed: which particle, which step, which quantity.
 #[derive(Clone, Debug)]
 pub struct StateFailure {
@@ -106,8 +134,10 @@ pub struct Simulation<'d, const D: usize> {
     /// Fluid particles must stay inside [box_min, box_max].
     pub box_min: SVector<f64, D>,
     pub box_max: SVector<f64, D>,
-    /// Height of the wall's bottom row: fluid below it is behind the wall.
-    pub wall_bottom: Option<f64>,
+    /// The wall's bottom row height and lateral extent: a fluid particle below
+    /// that row and above the wall's footprint is behind the wall. (Past the
+    /// wall's end a particle may fall freely; the domain box then bounds it.)
+    pub wall_bottom: Option<WallFootprint>,
     /// Fraction of the pole density 1/b at which the run stops.
     pub density_limit: f64,
     pub time: f64,
@@ -129,7 +159,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
         domain: &'d Domain,
         box_min: SVector<f64, D>,
         box_max: SVector<f64, D>,
-        wall_bottom: Option<f64>,
+        wall_bottom: Option<WallFootprint>,
         dt: f64,
         cfl: f64,
         adaptive: bool,
@@ -252,13 +282,12 @@ impl<'d, const D: usize> Simulation<'d, D> {
                             self.box_max.as_slice()
                         ),
                     ))
-                } else if self.wall_bottom.is_some_and(|yb| x[1] < yb) {
+                } else if let Some(wall) = self.wall_bottom.filter(|w| w.behind(&x)) {
                     Some(fail(
                         "position",
                         format!(
                             "y = {:.4} is behind the wall (bottom row at y = {:.4}): the wall leaked",
-                            x[1],
-                            self.wall_bottom.unwrap_or(0.0)
+                            x[1], wall.bottom
                         ),
                     ))
                 } else {
@@ -592,7 +621,7 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     let n_total = domain.global_sum_u64(particles.n_owned as u64);
     let n_fluid_local = (0..particles.n_owned).filter(|&i| particles.is_fluid(i)).count() as u64;
     let adaptive = scene.time.mode == TimeStepMode::Adaptive;
-    let wall_b = scene.wall.as_ref().map(wall_bottom);
+    let wall_b = scene.wall.as_ref().map(WallFootprint::from_scene);
     let wall_top = scene.wall.as_ref().map(|w| w.y);
     let mut sim = Simulation::new(
         physics,

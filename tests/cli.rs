@@ -344,3 +344,47 @@ fn two_ranks_write_the_same_files_as_one() {
     let b = std::fs::read(outputs[1].join("diagnostics.csv")).unwrap();
     assert_eq!(a, b, "diagnostics.csv differs");
 }
+
+/// The 3D path end to end: a small ball on a 3D wall, a few steps, N x 3 rows.
+#[test]
+fn small_3d_impact_runs() {
+    let dir = scratch("impact3d");
+    let out = dir.join("out");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/input/impact3d.toml");
+    let result = run(&[
+        scene,
+        "--set",
+        "drop.0.diameter=8.0",
+        "--set",
+        "relax.steps=20",
+        "--set",
+        "wall.x=[-8.0,8.0]",
+        "--set",
+        "wall.z=[-8.0,8.0]",
+        "--set",
+        "run.end_time=0.5",
+        "--output",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        result.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let snaps: Vec<_> = std::fs::read_dir(out.join("snapshots"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    let last = snaps.iter().max().unwrap();
+    let file = hdf5::File::open(last).unwrap();
+    assert_eq!(file.attr("dimension").unwrap().read_scalar::<u64>().unwrap(), 3);
+    let x = file.dataset("particles/position").unwrap().read_2d::<f64>().unwrap();
+    let kind = file.dataset("particles/kind").unwrap().read_1d::<u8>().unwrap();
+    assert_eq!(x.ncols(), 3);
+    let n_fluid = kind.iter().filter(|&&k| k == 0).count();
+    // A ball of diameter 8 at spacing 0.83: about (pi/6) (8/0.83)^3 = 469 lattice points.
+    assert!((400..=520).contains(&n_fluid), "{n_fluid} fluid particles");
+    let time = file.attr("time").unwrap().read_scalar::<f64>().unwrap();
+    assert!((time - 0.5).abs() < 1e-12, "ended at t = {time}");
+}

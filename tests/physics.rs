@@ -895,3 +895,35 @@ fn wall_barrier_matches_reference_and_scales() {
         b_half / b
     );
 }
+
+/// A NaN in the state is caught by the run-time check, naming particle and quantity.
+#[test]
+fn nan_state_is_reported() {
+    use dropmpi::domain::Domain;
+    use dropmpi::run::{build_physics, initial_particles, Simulation};
+    let text = "dimension = 2\n[output]\ndir = \"unused\"\n[run]\nsteps = 1\n[[drop]]\nshape = \"block\"\nn = [5, 5]\ncenter = [0.0, 0.0]\n[attraction]\n[thermostat]\n";
+    let setup = dropmpi::scene::validate::validate(dropmpi::scene::parse(text, &[]).unwrap()).unwrap();
+    let physics = build_physics::<2>(&setup.scene, setup.rho_liquid);
+    let particles = initial_particles::<2>(&setup, &physics).unwrap();
+    let domain = Domain::serial();
+    let lo = nalgebra::SVector::<f64, 2>::repeat(-50.0);
+    let hi = nalgebra::SVector::<f64, 2>::repeat(50.0);
+    let mut sim = Simulation::new(
+        physics,
+        particles,
+        &domain,
+        lo,
+        hi,
+        None,
+        0.01,
+        0.25,
+        false,
+        f64::INFINITY,
+    );
+    assert!(sim.check_state().is_none());
+    let victim = 7;
+    sim.particles.velocity[victim][1] = f64::NAN;
+    let failure = sim.check_state().expect("NaN must be caught");
+    assert_eq!(failure.particle, sim.particles.id[victim]);
+    assert!(failure.quantity.contains("velocity"), "{}", failure.quantity);
+}
