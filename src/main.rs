@@ -120,8 +120,11 @@ fn real_main(domain: &Domain, raw: &[String]) -> i32 {
             3
         }
         Err(RunError::Io(m)) => {
-            report(m);
-            1
+            // An I/O error may hit one rank only (rank 0 writes the CSV and
+            // scene.toml) while the others wait in a collective call: end the
+            // whole job rather than hang.
+            eprintln!("error: rank {}: {m}", domain.rank);
+            domain.abort(1)
         }
     }
 }

@@ -241,58 +241,56 @@ impl<'d, const D: usize> Simulation<'d, D> {
         }
     }
 
+    /// What is wrong with owned fluid particle i, if anything: (quantity, detail).
+    fn particle_problem(&self, i: usize) -> Option<(&'static str, String)> {
+        let p = &self.particles;
+        let x = p.position[i];
+        if x.iter().chain(p.velocity[i].iter()).any(|v| !v.is_finite()) || !p.internal_energy[i].is_finite() {
+            return Some((
+                "position/velocity/internal_energy",
+                "is not finite (NaN or infinite)".into(),
+            ));
+        }
+        let limit = self.density_limit;
+        let pole = limit * self.physics.eos.pole_density();
+        if !(p.density[i] < pole) {
+            let detail = format!(
+                "{:.6} reached {limit}/b = {pole:.4} (the vdW pole is at 1/b; run.density_limit)",
+                p.density[i]
+            );
+            return Some(("density", detail));
+        }
+        if (0..D).any(|d| x[d] < self.box_min[d] || x[d] > self.box_max[d]) {
+            let detail = format!(
+                "{:?} left the domain [{:?}, {:?}]",
+                x.as_slice(),
+                self.box_min.as_slice(),
+                self.box_max.as_slice()
+            );
+            return Some(("position", detail));
+        }
+        let wall = self.wall_bottom.filter(|w| w.behind(&x))?;
+        let detail = format!(
+            "y = {:.4} is behind the wall (bottom row at y = {:.4}): the wall leaked",
+            x[1], wall.bottom
+        );
+        Some(("position", detail))
+    }
+
     /// The first bad particle of this rank, in id order, if any.
     pub fn check_state(&self) -> Option<StateFailure> {
         let p = &self.particles;
-        let limit = self.density_limit;
-        let pole = limit * self.physics.eos.pole_density();
         let mut worst: Option<StateFailure> = None;
         for i in 0..p.n_owned {
             if p.kind[i] != Kind::Fluid {
                 continue;
             }
-            let fail = |quantity: &'static str, detail: String| StateFailure {
+            let found = self.particle_problem(i).map(|(quantity, detail)| StateFailure {
                 step: self.step,
                 particle: p.id[i],
                 quantity,
                 detail,
-            };
-            let x = p.position[i];
-            let found =
-                if x.iter().chain(p.velocity[i].iter()).any(|v| !v.is_finite()) || !p.internal_energy[i].is_finite() {
-                    Some(fail(
-                        "position/velocity/internal_energy",
-                        "is not finite (NaN or infinite)".into(),
-                    ))
-                } else if !(p.density[i] < pole) {
-                    Some(fail(
-                        "density",
-                        format!(
-                            "{:.6} reached {limit}/b = {pole:.4} (the vdW pole is at 1/b; run.density_limit)",
-                            p.density[i]
-                        ),
-                    ))
-                } else if (0..D).any(|d| x[d] < self.box_min[d] || x[d] > self.box_max[d]) {
-                    Some(fail(
-                        "position",
-                        format!(
-                            "{:?} left the domain [{:?}, {:?}]",
-                            x.as_slice(),
-                            self.box_min.as_slice(),
-                            self.box_max.as_slice()
-                        ),
-                    ))
-                } else if let Some(wall) = self.wall_bottom.filter(|w| w.behind(&x)) {
-                    Some(fail(
-                        "position",
-                        format!(
-                            "y = {:.4} is behind the wall (bottom row at y = {:.4}): the wall leaked",
-                            x[1], wall.bottom
-                        ),
-                    ))
-                } else {
-                    None
-                };
+            });
             if let Some(f) = found {
                 if worst.as_ref().is_none_or(|w| f.particle < w.particle) {
                     worst = Some(f);
@@ -421,7 +419,6 @@ pub fn initial_particles<const D: usize>(setup: &Setup, physics: &Physics<D>) ->
 
     let mut particles = Particles::<D>::default();
     let mut id = 0u64;
-    let temperature = scene.material.temperature;
     for (k, (points, drop)) in drops.iter().zip(&scene.drops).enumerate() {
         let v = drop
             .velocity
@@ -438,7 +435,6 @@ pub fn initial_particles<const D: usize>(setup: &Setup, physics: &Physics<D>) ->
         particles.push(id, Kind::Wall, -1, scene.material.mass, *x, SVector::zeros(), 0.0);
         id += 1;
     }
-    let _ = temperature;
     Ok(particles)
 }
 
@@ -653,18 +649,19 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             sim.dt = scene.time.dt.min(sim.stable_dt());
         }
     }
-    if let Some(f) = sim.check_state() {
+    // Every rank must take the same branch: the ranks that own no bad
+    // particle learn of it through the collective `any`.
+    let initial = sim.check_state();
+    if domain.any(initial.is_some()) {
+        let what = match initial {
+            Some(f) => format!("particle {} {} {}", f.particle, f.quantity, f.detail),
+            None => "another rank found a bad particle".into(),
+        };
         return Err(RunError::Scene(SceneError::new(
             "drop",
-            &format!(
-                "the initial state is bad: particle {} {} {}",
-                f.particle, f.quantity, f.detail
-            ),
+            &format!("the initial state is bad: {what}"),
             "drops in the liquid window, away from the wall, inside the domain",
         )));
-    }
-    if domain.any(false) {
-        unreachable!("no rank reported a failure");
     }
 
     // ---- only now is output written ----

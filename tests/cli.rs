@@ -388,3 +388,29 @@ fn small_3d_impact_runs() {
     let time = file.attr("time").unwrap().read_scalar::<f64>().unwrap();
     assert!((time - 0.5).abs() < 1e-12, "ended at t = {time}");
 }
+
+/// An I/O error on one rank ends the whole job with a non-zero exit, never a
+/// hang (`timeout` turns a hang into exit 124, which fails the test).
+#[test]
+fn io_error_with_two_ranks_ends_the_job() {
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/input/formation.toml");
+    let result = Command::new("timeout")
+        .args([
+            "120",
+            "mpirun",
+            "-n",
+            "2",
+            BIN,
+            scene,
+            "--set",
+            "run.steps=5",
+            "--output",
+            "/proc/dropmpi-cannot-write-here",
+        ])
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("timeout and mpirun");
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("cannot create"), "{stderr}");
+}

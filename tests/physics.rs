@@ -130,30 +130,27 @@ fn physics_2d(
     }
 }
 
-fn total_momentum<const D: usize>(p: &Particles<D>) -> (SVector<f64, D>, f64) {
+/// Sum over fluid particles of m * field, and the sum of its magnitudes
+/// (the scale against which round-off is judged).
+fn mass_weighted_sum<const D: usize>(p: &Particles<D>, field: &[SVector<f64, D>]) -> (SVector<f64, D>, f64) {
     let mut sum = SVector::<f64, D>::zeros();
     let mut abs = 0.0;
-    for i in 0..p.n_owned {
+    for (i, value) in field.iter().enumerate().take(p.n_owned) {
         if p.is_fluid(i) {
-            let mv = p.velocity[i] * p.mass[i];
-            sum += mv;
-            abs += mv.norm();
+            let term = value * p.mass[i];
+            sum += term;
+            abs += term.norm();
         }
     }
     (sum, abs)
 }
 
+fn total_momentum<const D: usize>(p: &Particles<D>) -> (SVector<f64, D>, f64) {
+    mass_weighted_sum(p, &p.velocity)
+}
+
 fn total_force<const D: usize>(p: &Particles<D>) -> (SVector<f64, D>, f64) {
-    let mut sum = SVector::<f64, D>::zeros();
-    let mut abs = 0.0;
-    for i in 0..p.n_owned {
-        if p.is_fluid(i) {
-            let ma = p.acceleration[i] * p.mass[i];
-            sum += ma;
-            abs += ma.norm();
-        }
-    }
-    (sum, abs)
+    mass_weighted_sum(p, &p.acceleration)
 }
 
 // ---------------------------------------------------------------------------
