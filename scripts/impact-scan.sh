@@ -1,11 +1,19 @@
 #!/usr/bin/env bash
 # Runs the 2D impact variants behind docs/impact-notes.md and regenerates that
 # page: how far each run gets, its largest density, and how it ended.
-# Usage: scripts/impact-scan.sh   (about 5 minutes on 2 cores)
+# Usage: scripts/impact-scan.sh          (about 8 minutes on this machine)
+#        scripts/impact-scan.sh --full   (adds the shipped impact to 56 ms: about 25 minutes)
 set -uo pipefail
 cd "$(dirname "$0")/.."
+full=0; [ "${1:-}" = "--full" ] && full=1
 export PATH="$PWD/target/release:$PATH"
+export HDF5_DIR="${HDF5_DIR:-/usr/lib/x86_64-linux-gnu/hdf5/mpich}"
 cargo build --release --locked --quiet
+# The analysis (events, figures) needs numpy, h5py and matplotlib.
+if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import numpy, h5py, matplotlib" 2>/dev/null; then
+  python3 -m venv .venv && .venv/bin/pip install --quiet numpy h5py matplotlib
+fi
+mkdir -p docs/figures
 out=out/impact-scan
 rm -rf "$out"; mkdir -p "$out"
 rows=()
@@ -30,7 +38,11 @@ run_case() { # name, description, scene, args...
 
 base=input/impact.toml
 small=(--set drop.0.diameter=19.8 --set 'domain.min=[-200.0,-10.0]' --set 'domain.max=[200.0,300.0]' --set 'wall.x=[-150.0,150.0]')
-run_case shipped   "input/impact.toml as shipped (diameter 79.2), to 12 ms" $base --set 'units.end="12 ms"'
+if [ $full -eq 1 ]; then
+  run_case shipped "input/impact.toml as shipped (diameter 79.2)" $base
+else
+  run_case shipped "input/impact.toml as shipped (diameter 79.2), to 12 ms" $base --set 'units.end="12 ms"'
+fi
 run_case d39       "diameter 39.6, to 12 ms" $base --set drop.0.diameter=39.6 --set 'units.end="12 ms"'
 run_case d20       "diameter 19.8 (484 particles)" $base "${small[@]}"
 run_case v030      "diameter 19.8, 0.3 m/s" $base "${small[@]}" --set 'units.speed="0.3 m/s"'
@@ -44,6 +56,10 @@ run_case limit999  "diameter 19.8, run.density_limit 0.999" $base "${small[@]}" 
 sed -e 's/^shape = "disk"/shape = "block"/' -e 's/^diameter = 79.2/n = [22, 22]/' $base > "$out/block.toml"
 run_case block999  "22x22 block relaxed (flat bottom), run.density_limit 0.999" "$out/block.toml" \
   --set run.density_limit=0.999 --set 'domain.min=[-2000.0,-10.0]' --set 'domain.max=[2000.0,2000.0]' --set 'wall.x=[-1500.0,1500.0]'
+.venv/bin/python scripts/impact_events.py "$out/v030" docs/figures/impact-484-0.3ms.png > "$out/events-v030.md"
+if [ $full -eq 1 ]; then
+  .venv/bin/python scripts/impact_events.py "$out/shipped" docs/figures/impact.png > "$out/events-shipped.md"
+fi
 python3 - "$out" > "$out/hugoniot.txt" <<'PY'
 # Shock (Hugoniot) density of the isothermal vdW fluid at T 0.4 for a velocity
 # jump du into a wall: (p2 - p1)(1/rho1 - 1/rho2) = du^2, from rho1 = 1.7746.
@@ -74,6 +90,31 @@ spacing 0.8 before relaxation (19.8 gives 484 particles, D = 18.6 relaxed).
 MD
 printf '%s\n' "${rows[@]}"
 cat <<'MD'
+
+## The shipped impact (7,668 particles, 0.8 m/s) to 56 ms
+MD
+if [ $full -eq 1 ]; then
+  cat "$out/events-shipped.md"
+  cat <<'MD'
+
+Paper (section 4, Fig. 13): maximum spread at 8.4 ms, rebound apex at 29.4 ms,
+then a second, smaller spread. Here the drop spreads into a thin film with
+thick rims, the rims pull it back, the whole drop gathers, jets upward and
+lifts off as one drop; it rises far higher and later than the paper's.
+
+![snapshots of the shipped impact](figures/impact.png)
+MD
+else
+  echo "Run \`scripts/impact-scan.sh --full\` for the 56 ms run (about 17 minutes)."
+fi
+cat <<'MD'
+
+## The paper-sized drop (484 particles) at 0.3 m/s
+MD
+cat "$out/events-v030.md"
+cat <<'MD'
+
+![snapshots, 484 particles at 0.3 m/s](figures/impact-484-0.3ms.png)
 
 ## Why the contact zone reaches the pole
 

@@ -25,6 +25,9 @@ pub struct Diagnostics {
     pub spread_diameter: f64,
     /// Highest attached fluid y above the wall surface (above y = 0 without a wall).
     pub apex_height: f64,
+    /// Lowest attached fluid y above the wall surface: the drop has lifted
+    /// off when this exceeds the wall's core range.
+    pub bottom_height: f64,
     pub max_density: f64,
     pub n_fluid: u64,
     pub center_of_mass: Vec<f64>,
@@ -44,8 +47,13 @@ pub fn measure<const D: usize>(
     let mut potential = 0.0;
     let mut mass = 0.0;
     let mut moment = vec![0.0; D];
-    let (mut x_lo, mut x_hi, mut y_hi, mut rho_hi) =
-        (f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let (mut x_lo, mut x_hi, mut y_lo, mut y_hi, mut rho_hi) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
     let mut n_fluid = 0u64;
     // Owned particles in id order, so the sums do not depend on storage order.
     let mut order: Vec<usize> = (0..p.n_owned).filter(|&i| p.kind[i] == Kind::Fluid).collect();
@@ -76,6 +84,7 @@ pub fn measure<const D: usize>(
         if nl.short(i).len() >= ATTACHED_NEIGHBOURS {
             x_lo = x_lo.min(x[0]);
             x_hi = x_hi.max(x[0]);
+            y_lo = y_lo.min(x[1]);
             y_hi = y_hi.max(x[1]);
         }
         rho_hi = rho_hi.max(p.density[i]);
@@ -88,6 +97,7 @@ pub fn measure<const D: usize>(
     let center_of_mass = moment.iter().map(|&m| domain.global_sum_f64(m) / mass).collect();
     let x_lo = domain.global_min(x_lo);
     let x_hi = domain.global_max(x_hi);
+    let y_lo = domain.global_min(y_lo);
     let y_hi = domain.global_max(y_hi);
     Diagnostics {
         kinetic_energy: kinetic,
@@ -96,6 +106,7 @@ pub fn measure<const D: usize>(
         total_energy: kinetic + internal + potential,
         spread_diameter: x_hi - x_lo,
         apex_height: y_hi - wall_top.unwrap_or(0.0),
+        bottom_height: y_lo - wall_top.unwrap_or(0.0),
         max_density: domain.global_max(rho_hi),
         n_fluid: domain.global_sum_u64(n_fluid),
         center_of_mass,

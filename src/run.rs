@@ -524,39 +524,42 @@ pub fn run_scene(setup: &Setup, domain: &Domain, output_dir: &Path) -> Result<Ru
     }
 }
 
-fn diagnostics_header(dimension: usize, has_units: bool) -> Vec<String> {
-    let mut h: Vec<String> = [
-        "step",
-        "time",
-        "dt",
-        "kinetic_energy",
-        "internal_energy",
-        "potential_energy",
-        "total_energy",
-        "spread_diameter",
-        "apex_height",
-        "max_density",
-        "n_fluid",
-        "com_x",
-        "com_y",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    if dimension == 3 {
-        h.push("com_z".into());
+/// One row of diagnostics.csv as (column, value) pairs: the header is the
+/// list of names, so the two cannot drift apart.
+fn diagnostics_row<const D: usize>(
+    sim: &Simulation<D>,
+    d: &Diagnostics,
+    units: Option<&crate::scene::units::UnitMap>,
+) -> Vec<(&'static str, f64)> {
+    let mut row = vec![
+        ("step", sim.step as f64),
+        ("time", sim.time),
+        ("dt", sim.dt),
+        ("kinetic_energy", d.kinetic_energy),
+        ("internal_energy", d.internal_energy),
+        ("potential_energy", d.potential_energy),
+        ("total_energy", d.total_energy),
+        ("spread_diameter", d.spread_diameter),
+        ("apex_height", d.apex_height),
+        ("bottom_height", d.bottom_height),
+        ("max_density", d.max_density),
+        ("n_fluid", d.n_fluid as f64),
+    ];
+    for (name, value) in ["com_x", "com_y", "com_z"].iter().zip(&d.center_of_mass) {
+        row.push((name, *value));
     }
-    if dimension == 2 {
-        h.push("shape_m4".into());
+    if D == 2 {
+        row.push(("shape_m4", fourfold_of(sim)));
     }
-    if has_units {
-        h.extend(
-            ["time_ms", "spread_diameter_mm", "apex_height_mm"]
-                .iter()
-                .map(|s| s.to_string()),
-        );
+    if let Some(u) = units {
+        row.extend([
+            ("time_ms", sim.time * u.time * 1e3),
+            ("spread_diameter_mm", d.spread_diameter * u.length * 1e3),
+            ("apex_height_mm", d.apex_height * u.length * 1e3),
+            ("bottom_height_mm", d.bottom_height * u.length * 1e3),
+        ]);
     }
-    h
+    row
 }
 
 fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Path) -> Result<RunSummary, RunError> {
@@ -678,13 +681,6 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
         std::fs::write(output_dir.join("scene.toml"), format!("{header}{resolved}"))
             .map_err(|e| RunError::Io(format!("{}: {e}", output_dir.join("scene.toml").display())))?;
     }
-    let has_units = setup.units.is_some();
-    let mut csv = CsvWriter::create(
-        &output_dir.join("diagnostics.csv"),
-        &diagnostics_header(D, has_units),
-        domain.is_root(),
-    )
-    .map_err(|e| RunError::Io(format!("{}: {e}", output_dir.join("diagnostics.csv").display())))?;
     let meta = |sim: &Simulation<D>| SnapshotMeta {
         time: sim.time,
         step: sim.step,
@@ -697,34 +693,24 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     };
     let write_row = |sim: &Simulation<D>, csv: &mut CsvWriter| -> Result<Diagnostics, RunError> {
         let d = diagnostics::measure(domain, &sim.particles, &sim.physics, &sim.neighbors, wall_top);
-        let mut row = vec![
-            sim.step as f64,
-            sim.time,
-            sim.dt,
-            d.kinetic_energy,
-            d.internal_energy,
-            d.potential_energy,
-            d.total_energy,
-            d.spread_diameter,
-            d.apex_height,
-            d.max_density,
-            d.n_fluid as f64,
-        ];
-        row.extend(&d.center_of_mass);
-        if D == 2 {
-            row.push(fourfold_of(sim));
-        }
-        if let Some(u) = &setup.units {
-            row.extend([
-                sim.time * u.time * 1e3,
-                d.spread_diameter * u.length * 1e3,
-                d.apex_height * u.length * 1e3,
-            ]);
-        }
-        csv.row(&row)
+        let values: Vec<f64> = diagnostics_row(sim, &d, setup.units.as_ref())
+            .iter()
+            .map(|c| c.1)
+            .collect();
+        csv.row(&values)
             .map_err(|e| RunError::Io(format!("diagnostics.csv: {e}")))?;
         Ok(d)
     };
+    let csv_path = output_dir.join("diagnostics.csv");
+    let header: Vec<String> = {
+        let d = diagnostics::measure(domain, &sim.particles, &sim.physics, &sim.neighbors, wall_top);
+        diagnostics_row(&sim, &d, setup.units.as_ref())
+            .iter()
+            .map(|c| c.0.to_string())
+            .collect()
+    };
+    let mut csv = CsvWriter::create(&csv_path, &header, domain.is_root())
+        .map_err(|e| RunError::Io(format!("{}: {e}", csv_path.display())))?;
 
     write_snap(&sim)?;
     let mut last = write_row(&sim, &mut csv)?;
@@ -775,15 +761,19 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
         }
         if domain.is_root() && last_report.elapsed().as_secs_f64() > 10.0 {
             last_report = Instant::now();
-            let rate = (sim.step as f64 * n_total as f64) / started.elapsed().as_secs_f64();
+            let rate = (sim.step as f64 * n_fluid as f64) / started.elapsed().as_secs_f64();
             let progress = match (steps_limit, end_time) {
                 (Some(n), _) => sim.step as f64 / n as f64,
                 (_, Some(t)) => sim.time / t,
                 _ => 1.0,
             };
             let eta = started.elapsed().as_secs_f64() * (1.0 - progress) / progress.max(1e-9);
+            let physical = setup
+                .units
+                .map(|u| format!(" ({:.3} ms)", sim.time * u.time * 1e3))
+                .unwrap_or_default();
             log::info!(
-                "step {} t = {:.4} dt = {:.3e} {:.3e} particle-steps/s, ETA {:.0} s",
+                "step {} t = {:.4}{physical} dt = {:.3e} {:.3e} fluid particle-steps/s, ETA {:.0} s",
                 sim.step,
                 sim.time,
                 sim.dt,
@@ -797,11 +787,11 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     let pairs = domain.global_sum_u64(sim.pairs_visited);
     if domain.is_root() {
         log::info!(
-            "done: {} steps to t = {:.5} in {:.2} s; {:.3e} particle-steps/s, {:.3e} neighbour pairs/s",
+            "done: {} steps to t = {:.5} in {:.2} s; {:.3e} fluid particle-steps/s, {:.3e} neighbour pairs/s",
             sim.step,
             sim.time,
             wall,
-            sim.step as f64 * n_total as f64 / wall.max(1e-12),
+            sim.step as f64 * n_fluid as f64 / wall.max(1e-12),
             pairs as f64 / wall.max(1e-12)
         );
     }
