@@ -2,10 +2,18 @@
 # Runs the 2D impact variants behind docs/impact-notes.md and regenerates that
 # page: how far each run gets, its largest density, and how it ended.
 # Usage: scripts/impact-scan.sh          (about 8 minutes on this machine)
-#        scripts/impact-scan.sh --full   (adds the shipped impact to 56 ms: about 25 minutes)
+#        scripts/impact-scan.sh --full   (the shipped impact to 56 ms: about 25 minutes)
+#        add --reuse to analyse the runs already in out/impact-scan again
 set -uo pipefail
 cd "$(dirname "$0")/.."
-full=0; [ "${1:-}" = "--full" ] && full=1
+full=0; reuse=0
+for arg in "$@"; do
+  case $arg in
+    --full) full=1 ;;
+    --reuse) reuse=1 ;;  # analyse the runs already in out/impact-scan (same flags as before)
+    *) echo "usage: $0 [--full] [--reuse]" >&2; exit 2 ;;
+  esac
+done
 export PATH="$PWD/target/release:$PATH"
 export HDF5_DIR="${HDF5_DIR:-/usr/lib/x86_64-linux-gnu/hdf5/mpich}"
 cargo build --release --locked --quiet
@@ -15,14 +23,20 @@ if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import numpy, h5py, matpl
 fi
 mkdir -p docs/figures
 out=out/impact-scan
-rm -rf "$out"; mkdir -p "$out"
+[ $reuse -eq 0 ] && rm -rf "$out"
+mkdir -p "$out"
 rows=()
 
 run_case() { # name, description, scene, args...
   local name=$1 what=$2 scene=$3; shift 3
   local log="$out/$name.log"
-  RUST_LOG=info dropmpi "$scene" --output "$out/$name" "$@" >"$log" 2>&1
-  local code=$?
+  local code
+  if [ $reuse -eq 1 ] && [ -f "$log" ]; then
+    code=$(grep -q '^error:' "$log" && echo 3 || echo 0)
+  else
+    RUST_LOG=info dropmpi "$scene" --output "$out/$name" "$@" >"$log" 2>&1
+    code=$?
+  fi
   local csv="$out/$name/diagnostics.csv"
   local summary
   summary=$(awk -F, 'NR==1{for(i=1;i<=NF;i++)c[$i]=i; next}
@@ -85,7 +99,7 @@ c_r = 30, range 1.0, isothermal T = 0.4, beta = 1, anti-clumping core, and the
 default stop at density 0.99/b. "diameter" is the lattice disk's diameter at
 spacing 0.8 before relaxation (19.8 gives 484 particles, D = 18.6 relaxed).
 
-| case | fluid particles | reduced U | simulated ms | max density | max spread | how it ended |
+| case | fluid particles | reduced U | simulated ms | max density | max spread (reduced) | how it ended |
 |---|---|---|---|---|---|---|
 MD
 printf '%s\n' "${rows[@]}"

@@ -8,7 +8,9 @@ rebound apex, second contact and the second spread, in ms and mm. Events use
 the attached-particle columns of diagnostics.csv:
   contact     bottom_height drops below the wall core range (the lowest
               particle feels the wall);
-  lift-off    after the maximum spread, bottom_height rises above the range;
+  lift-off    after the maximum spread, bottom_height rises above the range
+              and stays there for at least HOLD_MS (so a bottom that only
+              bobs across the range is not a lift-off);
   apex        the highest centre of mass after lift-off (only if it falls again);
   second contact  after lift-off, bottom_height below the range again.
 """
@@ -17,6 +19,9 @@ import glob
 import sys
 
 import numpy as np
+
+# A lift-off must last this long (ms) to count.
+HOLD_MS = 1.0
 
 
 def load(out):
@@ -45,8 +50,15 @@ def events(out):
     ev["first contact"] = (t[i0], None) if i0 is not None else None
     if i0 is None:
         return ev, t[-1]
-    after = np.where(~touching[i0:])[0]
-    i_lift = i0 + int(after[0]) if len(after) else None
+    i_lift = None
+    for k in range(i0, len(t)):
+        if touching[k]:
+            continue
+        clear = ~touching[k:]
+        stay = int(np.argmin(clear)) if not clear.all() else len(clear)
+        if t[k + stay - 1] - t[k] >= HOLD_MS or k + stay == len(t):
+            i_lift = k
+            break
     end1 = i_lift if i_lift is not None else len(t)
     i_max = i0 + int(np.argmax(spread[i0:end1]))
     ev["maximum spread"] = (t[i_max], spread[i_max])
