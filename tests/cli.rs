@@ -414,3 +414,82 @@ fn io_error_with_two_ranks_ends_the_job() {
     assert_eq!(result.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("cannot create"), "{stderr}");
 }
+
+/// Columns of a diagnostics.csv by name.
+fn read_csv(path: &Path) -> std::collections::HashMap<String, Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let names: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let mut cols: std::collections::HashMap<String, Vec<f64>> = names.iter().map(|n| (n.clone(), Vec::new())).collect();
+    for line in lines {
+        for (name, value) in names.iter().zip(line.split(',')) {
+            cols.get_mut(name).unwrap().push(value.parse().unwrap());
+        }
+    }
+    cols
+}
+
+/// The paper-sized drop (484 particles) at 0.3 m/s: contact, maximum spread,
+/// recoil, lift-off and a second contact, in that order (docs/impact-notes.md:
+/// maximum spread 7.7 ms at 5.05 mm, lift-off 20.1 ms, second contact 52.2 ms).
+#[test]
+fn slow_impact_spreads_recoils_lifts_off_and_lands_again() {
+    let dir = scratch("impact-slow");
+    let out = dir.join("out");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/input/impact.toml");
+    let result = run(&[
+        scene,
+        "--set",
+        "drop.0.diameter=19.8",
+        "--set",
+        "domain.min=[-200.0,-10.0]",
+        "--set",
+        "domain.max=[200.0,300.0]",
+        "--set",
+        "wall.x=[-150.0,150.0]",
+        "--set",
+        "units.speed=\"0.3 m/s\"",
+        "--output",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        result.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let c = read_csv(&out.join("diagnostics.csv"));
+    let (t, spread, bottom) = (&c["time_ms"], &c["spread_diameter_mm"], &c["bottom_height"]);
+    let range = 1.0; // wall.range of impact.toml
+    let contact = bottom.iter().position(|&b| b < range * (1.0 - 1e-9)).expect("contact");
+    let lift = (contact..t.len()).find(|&k| bottom[k] > range && bottom[k..].iter().take(20).all(|&b| b > range));
+    let lift = lift.expect("lift-off");
+    let max_spread = (contact..lift)
+        .max_by(|&a, &b| spread[a].total_cmp(&spread[b]))
+        .unwrap();
+    let second = (lift..t.len()).find(|&k| bottom[k] < range).expect("second contact");
+    println!(
+        "contact {:.2} ms, max spread {:.2} mm at {:.2} ms, lift-off {:.2} ms, second contact {:.2} ms",
+        t[contact], spread[max_spread], t[max_spread], t[lift], t[second]
+    );
+    assert!(t[contact] < 1.0);
+    assert!(
+        (5.0..12.0).contains(&t[max_spread]),
+        "max spread at {} ms",
+        t[max_spread]
+    );
+    assert!(
+        spread[max_spread] > 1.5 * spread[0],
+        "spread ratio {}",
+        spread[max_spread] / spread[0]
+    );
+    // Recoil: the spread shrinks well below its maximum before lift-off.
+    let recoiled = spread[max_spread..lift].iter().cloned().fold(f64::MAX, f64::min);
+    assert!(recoiled < 0.6 * spread[max_spread], "recoil to {recoiled}");
+    assert!(
+        t[lift] > t[max_spread] && t[second] > t[lift] + 10.0,
+        "lift-off {} ms, second contact {} ms",
+        t[lift],
+        t[second]
+    );
+}
