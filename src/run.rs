@@ -571,6 +571,12 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             domain.size,
             physics.active_effects().join(", ")
         );
+        if domain.size > 1 {
+            log::info!(
+                "domain: one slab for now, so rank 0 holds every particle and ranks 1..{} are empty (they take part in every collective call; the files are those of a serial run)",
+                domain.size - 1
+            );
+        }
         log::info!(
             "mode: {}; liquid density at T0 = {:.4}; h = {}, H = {}",
             if physics.energy_mode() {
@@ -793,6 +799,15 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             wall,
             sim.step as f64 * n_fluid as f64 / wall.max(1e-12),
             pairs as f64 / wall.max(1e-12)
+        );
+        log::info!(
+            "final state: kinetic energy {:.6e}, total energy {:.6e}, max density {:.4}, spread {:.3}, apex {:.3}, {} fluid particles",
+            last.kinetic_energy,
+            last.total_energy,
+            last.max_density,
+            last.spread_diameter,
+            last.apex_height,
+            last.n_fluid
         );
     }
     Ok(RunSummary {
