@@ -42,12 +42,15 @@ impl Cutoffs {
 /// Neighbour lists in compressed rows, indexed by owned particle index.
 #[derive(Clone, Debug, Default)]
 pub struct NeighborList {
-    /// Row start of particle i in `fluid`; row i is `fluid[start[i]..start[i+1]]`.
+    /// Row of particle i in `fluid`: `fluid[start[i]..end[i]]`. Rows are
+    /// filled cell by cell, so row i+1 need not follow row i.
     pub start: Vec<u32>,
+    pub end: Vec<u32>,
     /// End of the short part of row i (`fluid[start[i]..short_end[i]]` has r < h).
     pub short_end: Vec<u32>,
     pub fluid: Vec<u32>,
     pub wall_start: Vec<u32>,
+    pub wall_end: Vec<u32>,
     pub wall: Vec<u32>,
     /// Number of (i, j) entries visited, for performance reports.
     pub pairs: u64,
@@ -64,13 +67,13 @@ impl NeighborList {
     /// the short ones come first.
     #[inline]
     pub fn all(&self, i: usize) -> &[u32] {
-        &self.fluid[self.start[i] as usize..self.start[i + 1] as usize]
+        &self.fluid[self.start[i] as usize..self.end[i] as usize]
     }
 
     /// Wall particles within the wall core radius.
     #[inline]
     pub fn walls(&self, i: usize) -> &[u32] {
-        &self.wall[self.wall_start[i] as usize..self.wall_start[i + 1] as usize]
+        &self.wall[self.wall_start[i] as usize..self.wall_end[i] as usize]
     }
 }
 
@@ -126,89 +129,102 @@ pub fn build<const D: usize>(particles: &Particles<D>, cutoffs: &Cutoffs, origin
         .map(|k| (key_of(&cells[k]), particles.id[k], k as u32))
         .collect();
     order.sort_unstable();
-    let sorted_keys: Vec<u64> = order.iter().map(|o| o.0).collect();
+    // Occupied cells as runs of `order`: (key, first, last + 1).
+    let mut runs: Vec<(u64, usize, usize)> = Vec::new();
+    for (k, o) in order.iter().enumerate() {
+        match runs.last_mut() {
+            Some(run) if run.0 == o.0 => run.2 = k + 1,
+            _ => runs.push((o.0, k, k + 1)),
+        }
+    }
     let range_of = |key: u64| -> (usize, usize) {
-        let a = sorted_keys.partition_point(|&k| k < key);
-        let b = sorted_keys.partition_point(|&k| k <= key);
-        (a, b)
+        match runs.binary_search_by_key(&key, |r| r.0) {
+            Ok(c) => (runs[c].1, runs[c].2),
+            Err(_) => (0, 0),
+        }
     };
 
-    // Stencil offsets in fixed order (last axis slowest), 3^D cells.
-    let stencil: Vec<[i64; D]> = {
-        let mut out = Vec::new();
-        let count = 3usize.pow(D as u32);
-        for s in 0..count {
+    // Stencil offsets in fixed order (first axis fastest), 3^D cells.
+    let stencil: Vec<[i64; D]> = (0..3usize.pow(D as u32))
+        .map(|s| {
             let mut off = [0i64; D];
             let mut rest = s;
             for o in off.iter_mut() {
                 *o = (rest % 3) as i64 - 1;
                 rest /= 3;
             }
-            out.push(off);
-        }
-        out
-    };
+            off
+        })
+        .collect();
 
     let h2 = cutoffs.short * cutoffs.short;
     let long2 = cutoffs.long.map(|l| l * l);
     let wall2 = cutoffs.wall.map(|w| w * w);
 
     let mut list = NeighborList {
-        start: vec![0; n_owned + 1],
+        start: vec![0; n_owned],
+        end: vec![0; n_owned],
         short_end: vec![0; n_owned],
-        wall_start: vec![0; n_owned + 1],
+        wall_start: vec![0; n_owned],
+        wall_end: vec![0; n_owned],
         ..Default::default()
     };
-    // Rows are filled in owned index order so that row i belongs to particle i.
     let mut long_scratch: Vec<u32> = Vec::new();
-    #[allow(clippy::needless_range_loop)] // i indexes five arrays and is also compared with j
-    for i in 0..n_owned {
-        list.start[i] = list.fluid.len() as u32;
-        list.wall_start[i] = list.wall.len() as u32;
-        if particles.kind[i] != Kind::Fluid {
-            list.short_end[i] = list.fluid.len() as u32;
-            continue;
-        }
-        let xi = particles.position[i];
-        let ci = cells[i];
-        long_scratch.clear();
+    let mut ranges: Vec<(usize, usize)> = Vec::with_capacity(stencil.len());
+    // Cell by cell: the stencil's ranges are looked up once per occupied cell.
+    for &(_, first, last) in &runs {
+        let ci = cells[order[first].2 as usize];
+        ranges.clear();
         for off in &stencil {
             let mut c = ci;
             for d in 0..D {
                 c[d] += off[d];
             }
-            let (a, b) = range_of(key_of(&c));
-            for &(_, _, j) in &order[a..b] {
-                let j = j as usize;
-                if j == i {
-                    continue;
-                }
-                let r2 = (particles.position[j] - xi).norm_squared();
-                match particles.kind[j] {
-                    Kind::Fluid => {
-                        if r2 < h2 {
-                            list.fluid.push(j as u32);
-                        } else if let Some(l2) = long2 {
-                            if r2 < l2 {
-                                long_scratch.push(j as u32);
+            ranges.push(range_of(key_of(&c)));
+        }
+        for &(_, _, i) in &order[first..last] {
+            let i = i as usize;
+            // Rows exist for owned fluid particles only; the rest stay empty.
+            if i >= n_owned || particles.kind[i] != Kind::Fluid {
+                continue;
+            }
+            let xi = particles.position[i];
+            list.start[i] = list.fluid.len() as u32;
+            list.wall_start[i] = list.wall.len() as u32;
+            long_scratch.clear();
+            for &(a, b) in &ranges {
+                for &(_, _, j) in &order[a..b] {
+                    let j = j as usize;
+                    if j == i {
+                        continue;
+                    }
+                    let r2 = (particles.position[j] - xi).norm_squared();
+                    match particles.kind[j] {
+                        Kind::Fluid => {
+                            if r2 < h2 {
+                                list.fluid.push(j as u32);
+                            } else if let Some(l2) = long2 {
+                                if r2 < l2 {
+                                    long_scratch.push(j as u32);
+                                }
                             }
                         }
-                    }
-                    Kind::Wall => {
-                        if let Some(w2) = wall2 {
-                            if r2 < w2 {
-                                list.wall.push(j as u32);
+                        Kind::Wall => {
+                            if let Some(w2) = wall2 {
+                                if r2 < w2 {
+                                    list.wall.push(j as u32);
+                                }
                             }
                         }
                     }
                 }
             }
+            list.short_end[i] = list.fluid.len() as u32;
+            list.fluid.extend_from_slice(&long_scratch);
+            list.end[i] = list.fluid.len() as u32;
+            list.wall_end[i] = list.wall.len() as u32;
         }
-        list.short_end[i] = list.fluid.len() as u32;
-        list.fluid.extend_from_slice(&long_scratch);
     }
-    list.start[n_owned] = list.fluid.len() as u32;
-    list.wall_start[n_owned] = list.wall.len() as u32;
     list.pairs = (list.fluid.len() + list.wall.len()) as u64;
     list
 }

@@ -148,6 +148,40 @@ pub struct Simulation<'d, const D: usize> {
     pub dt_max: f64,
     /// Neighbour pairs visited, summed over the run (for the performance report).
     pub pairs_visited: u64,
+    /// Wall-clock seconds spent in each part of the step, for the end-of-run report.
+    pub timers: PassTimers,
+}
+
+/// Accumulated wall-clock time of the parts of a step.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PassTimers {
+    pub neighbours: f64,
+    pub density_pass: f64,
+    pub heat_flux_pass: f64,
+    pub force_pass: f64,
+}
+
+impl PassTimers {
+    /// "name share%" entries of the largest parts, against `total` seconds.
+    pub fn report(&self, total: f64) -> String {
+        let parts = [
+            ("neighbour search", self.neighbours),
+            ("pass 1 (densities)", self.density_pass),
+            ("pass 2 (heat flux)", self.heat_flux_pass),
+            ("pass 3 (forces)", self.force_pass),
+        ];
+        let rest = total - parts.iter().map(|p| p.1).sum::<f64>();
+        let mut text: Vec<String> = parts
+            .iter()
+            .filter(|p| p.1 > 0.0)
+            .map(|(name, t)| format!("{name} {:.1}%", 100.0 * t / total.max(1e-12)))
+            .collect();
+        text.push(format!(
+            "integration, checks and output {:.1}%",
+            100.0 * rest.max(0.0) / total.max(1e-12)
+        ));
+        text.join(", ")
+    }
 }
 
 impl<'d, const D: usize> Simulation<'d, D> {
@@ -187,6 +221,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             adaptive,
             dt_max,
             pairs_visited: 0,
+            timers: PassTimers::default(),
         };
         sim.evaluate_forces();
         if adaptive {
@@ -198,11 +233,20 @@ impl<'d, const D: usize> Simulation<'d, D> {
     /// Neighbour search and the passes of one force evaluation.
     pub fn evaluate_forces(&mut self) {
         self.domain.exchange_halo();
+        let clock = Instant::now();
         self.neighbors = neighbors::build(&self.particles, &self.physics.cutoffs(), &self.origin);
         self.pairs_visited += self.neighbors.pairs;
+        let t1 = Instant::now();
         self.physics.density_pass(&mut self.particles, &self.neighbors);
+        let t2 = Instant::now();
         self.physics.heat_flux_pass(&mut self.particles, &self.neighbors);
+        let t3 = Instant::now();
         self.physics.force_pass(&mut self.particles, &self.neighbors);
+        let t4 = Instant::now();
+        self.timers.neighbours += (t1 - clock).as_secs_f64();
+        self.timers.density_pass += (t2 - t1).as_secs_f64();
+        self.timers.heat_flux_pass += (t3 - t2).as_secs_f64();
+        self.timers.force_pass += (t4 - t3).as_secs_f64();
     }
 
     /// The global stable step, capped by dt_max.
@@ -800,6 +844,7 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             sim.step as f64 * n_fluid as f64 / wall.max(1e-12),
             pairs as f64 / wall.max(1e-12)
         );
+        log::info!("time per part (rank 0): {}", sim.timers.report(wall));
         log::info!(
             "final state: kinetic energy {:.6e}, total energy {:.6e}, max density {:.4}, spread {:.3}, apex {:.3}, {} fluid particles",
             last.kinetic_energy,

@@ -388,7 +388,8 @@ fn check_against_brute_force<const D: usize>(
     let n = p.len();
     let h2 = cut.short * cut.short;
     let (mut n_short, mut n_long, mut n_wall) = (0, 0, 0);
-    assert_eq!(nl.start.len(), p.n_owned + 1);
+    assert_eq!(nl.start.len(), p.n_owned);
+    assert_eq!(nl.end.len(), p.n_owned);
     for i in 0..p.n_owned {
         if !p.is_fluid(i) {
             assert!(
