@@ -2,6 +2,7 @@
 //! particle, centre of mass and the four-fold shape mode of a 2D drop.
 
 use crate::domain::Domain;
+use crate::exact_sum::ExactSum;
 use crate::neighbors::NeighborList;
 use crate::particles::{Kind, Particles};
 use crate::physics::Physics;
@@ -42,11 +43,12 @@ pub fn measure<const D: usize>(
     nl: &NeighborList,
     wall_top: Option<f64>,
 ) -> Diagnostics {
-    let mut kinetic = 0.0;
-    let mut internal = 0.0;
-    let mut potential = 0.0;
-    let mut mass = 0.0;
-    let mut moment = vec![0.0; D];
+    // Exact sums: the same bits whatever the order of particles or ranks.
+    let mut kinetic = ExactSum::new();
+    let mut internal = ExactSum::new();
+    let mut potential = ExactSum::new();
+    let mut mass = ExactSum::new();
+    let mut moment = vec![ExactSum::new(); D];
     let (mut x_lo, mut x_hi, mut y_lo, mut y_hi, mut rho_hi) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
@@ -55,31 +57,28 @@ pub fn measure<const D: usize>(
         f64::NEG_INFINITY,
     );
     let mut n_fluid = 0u64;
-    // Owned particles in id order, so the sums do not depend on storage order.
-    let mut order: Vec<usize> = (0..p.n_owned).filter(|&i| p.kind[i] == Kind::Fluid).collect();
-    order.sort_unstable_by_key(|&i| p.id[i]);
-    for &i in &order {
+    for i in (0..p.n_owned).filter(|&i| p.kind[i] == Kind::Fluid) {
         let m = p.mass[i];
         let x = p.position[i];
-        kinetic += 0.5 * m * p.velocity[i].norm_squared();
-        internal += m * p.internal_energy[i];
+        kinetic.add(0.5 * m * p.velocity[i].norm_squared());
+        internal.add(m * p.internal_energy[i]);
         if let Some(g) = &physics.gravity {
-            potential += m * g.g * x[1];
+            potential.add(m * g.g * x[1]);
         }
         if let Some(ac) = &physics.anti_clumping {
             for &j in nl.short(i) {
                 // Each fluid pair once: half from each side.
-                potential += 0.5 * ac.core.potential((x - p.position[j as usize]).norm_squared());
+                potential.add(0.5 * ac.core.potential((x - p.position[j as usize]).norm_squared()));
             }
         }
         if let Some(w) = &physics.wall {
             for &j in nl.walls(i) {
-                potential += w.core.potential((x - p.position[j as usize]).norm_squared());
+                potential.add(w.core.potential((x - p.position[j as usize]).norm_squared()));
             }
         }
-        mass += m;
+        mass.add(m);
         for d in 0..D {
-            moment[d] += m * x[d];
+            moment[d].add(m * x[d]);
         }
         if nl.short(i).len() >= ATTACHED_NEIGHBOURS {
             x_lo = x_lo.min(x[0]);
@@ -90,11 +89,11 @@ pub fn measure<const D: usize>(
         rho_hi = rho_hi.max(p.density[i]);
         n_fluid += 1;
     }
-    let kinetic = domain.global_sum_f64(kinetic);
-    let internal = domain.global_sum_f64(internal);
-    let potential = domain.global_sum_f64(potential);
-    let mass = domain.global_sum_f64(mass);
-    let center_of_mass = moment.iter().map(|&m| domain.global_sum_f64(m) / mass).collect();
+    let kinetic = domain.global_exact_sum(&kinetic);
+    let internal = domain.global_exact_sum(&internal);
+    let potential = domain.global_exact_sum(&potential);
+    let mass = domain.global_exact_sum(&mass);
+    let center_of_mass = moment.iter().map(|m| domain.global_exact_sum(m) / mass).collect();
     let x_lo = domain.global_min(x_lo);
     let x_hi = domain.global_max(x_hi);
     let y_lo = domain.global_min(y_lo);

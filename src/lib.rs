@@ -8,6 +8,7 @@
 
 pub mod diagnostics;
 pub mod domain;
+pub mod exact_sum;
 pub mod integrate;
 pub mod io;
 pub mod kernel;

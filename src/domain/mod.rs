@@ -8,6 +8,7 @@
 //! migration and halo exchange of width H come with the distributed-memory
 //! issue and slot in at `migrate` and `exchange_halo`.
 
+use crate::exact_sum::ExactSum;
 use mpi::collective::SystemOperation;
 use mpi::topology::{Communicator, SimpleCommunicator};
 use mpi::traits::*;
@@ -86,11 +87,19 @@ impl Domain {
         }
     }
 
-    /// Sum of per-rank partial sums of diagnostics. With one slab only rank 0
-    /// has a non-zero part, so the result equals the serial sum bit for bit.
-    /// (Several slabs will need an order-independent exact sum here.)
-    pub fn global_sum_f64(&self, local: f64) -> f64 {
-        self.reduce_f64(local, SystemOperation::sum())
+    /// Exact global sum of per-rank exact partial sums: the limbs are integers,
+    /// so their MPI sum is exact and independent of the rank count and order.
+    pub fn global_exact_sum(&self, local: &ExactSum) -> f64 {
+        match &self.world {
+            None => local.value(),
+            Some(w) => {
+                let (limbs, non_finite) = local.to_parts();
+                let mut total = vec![0i64; limbs.len()];
+                w.all_reduce_into(&limbs[..], &mut total[..], SystemOperation::sum());
+                let any_non_finite = self.any(non_finite);
+                ExactSum::from_parts(&total, any_non_finite).value()
+            }
+        }
     }
 
     /// Rows before this rank's in files ordered by global id: the owned counts
