@@ -14,6 +14,9 @@
 use crate::particles::{Kind, Particles};
 use nalgebra::SVector;
 
+/// Cells per largest cutoff: the stencil reaches this many cells each way.
+const CELLS_PER_CUTOFF: i64 = 2;
+
 /// Interaction radii the active effects need.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cutoffs {
@@ -94,7 +97,9 @@ fn cell_of<const D: usize>(x: &SVector<f64, D>, origin: &SVector<f64, D>, inv_ce
 pub fn build<const D: usize>(particles: &Particles<D>, cutoffs: &Cutoffs, origin: &SVector<f64, D>) -> NeighborList {
     let n_all = particles.len();
     let n_owned = particles.n_owned;
-    let cell = cutoffs.max();
+    // Cells of half the largest cutoff with a 5^D stencil scan 31 % (2D) and
+    // 42 % (3D) fewer candidates than cutoff-sized cells with a 3^D stencil.
+    let cell = cutoffs.max() / CELLS_PER_CUTOFF as f64;
     let inv_cell = 1.0 / cell;
 
     // Cell coordinates and their bounding box.
@@ -111,15 +116,19 @@ pub fn build<const D: usize>(particles: &Particles<D>, cutoffs: &Cutoffs, origin
             hi[d] = hi[d].max(c[d]);
         }
     }
-    // Linear key with one padding cell on each side, so stencil keys never wrap.
+    // Linear key with padding cells on each side, so stencil keys never wrap.
     let mut extent = [0u64; D];
     for d in 0..D {
-        extent[d] = if n_all == 0 { 1 } else { (hi[d] - lo[d] + 3) as u64 };
+        extent[d] = if n_all == 0 {
+            1
+        } else {
+            (hi[d] - lo[d] + 1 + 2 * CELLS_PER_CUTOFF) as u64
+        };
     }
     let key_of = |c: &[i64; D]| -> u64 {
         let mut key = 0u64;
         for d in (0..D).rev() {
-            key = key * extent[d] + (c[d] - lo[d] + 1) as u64;
+            key = key * extent[d] + (c[d] - lo[d] + CELLS_PER_CUTOFF) as u64;
         }
         key
     };
@@ -144,14 +153,15 @@ pub fn build<const D: usize>(particles: &Particles<D>, cutoffs: &Cutoffs, origin
         }
     };
 
-    // Stencil offsets in fixed order (first axis fastest), 3^D cells.
-    let stencil: Vec<[i64; D]> = (0..3usize.pow(D as u32))
+    // Stencil offsets in fixed order (first axis fastest), (2k+1)^D cells.
+    let width = (2 * CELLS_PER_CUTOFF + 1) as usize;
+    let stencil: Vec<[i64; D]> = (0..width.pow(D as u32))
         .map(|s| {
             let mut off = [0i64; D];
             let mut rest = s;
             for o in off.iter_mut() {
-                *o = (rest % 3) as i64 - 1;
-                rest /= 3;
+                *o = (rest % width) as i64 - CELLS_PER_CUTOFF;
+                rest /= width;
             }
             off
         })

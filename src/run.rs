@@ -779,6 +779,8 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             output_dir.display()
         );
     }
+    // Time only the loop: the set-up force evaluations are not part of it.
+    sim.timers = PassTimers::default();
     let started = Instant::now();
     let mut last_report = Instant::now();
     let mut good: OwnedState<D> = sim.particles.owned_state();
