@@ -119,6 +119,7 @@ pub enum TimeStepMode {
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeStep {
+    #[serde(default = "default_time_mode")]
     pub mode: TimeStepMode,
     /// The fixed step, or the first step in adaptive mode.
     #[serde(default = "default_dt")]
@@ -128,6 +129,10 @@ pub struct TimeStep {
     /// Courant number C of dt <= C h_e / (c + |v|max).
     #[serde(default = "default_cfl")]
     pub cfl: f64,
+}
+
+fn default_time_mode() -> TimeStepMode {
+    TimeStepMode::Adaptive
 }
 
 impl Default for TimeStep {
