@@ -20,8 +20,9 @@ import sys
 
 import numpy as np
 
-# A lift-off must last this long (ms) to count.
-HOLD_MS = 1.0
+# A lift-off must last this long (ms) to count: at the edge of the core the
+# bottom of a gathering drop bobs in and out of range for a few ms.
+HOLD_MS = 5.0
 
 
 def load(out):

@@ -431,7 +431,7 @@ fn read_csv(path: &Path) -> std::collections::HashMap<String, Vec<f64>> {
 
 /// The paper-sized drop (484 particles) at 0.3 m/s: contact, maximum spread,
 /// recoil, lift-off and a second contact, in that order (docs/impact-notes.md:
-/// maximum spread 7.7 ms at 5.05 mm, lift-off 20.1 ms, second contact 52.2 ms).
+/// maximum spread 7.7 ms at 5.05 mm, lift-off 20.1 ms, second contact 52.3 ms).
 #[test]
 fn slow_impact_spreads_recoils_lifts_off_and_lands_again() {
     let dir = scratch("impact-slow");
