@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite: setup when needed, then cargo test in release mode
-# (the physics tests run thousands of steps), then the MPI command-line checks.
+# (the physics tests run thousands of steps; the command-line tests call mpirun
+# and h5diff), and one closing "N passed, N failed" line.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export HDF5_DIR="${HDF5_DIR:-/usr/lib/x86_64-linux-gnu/hdf5/mpich}"
@@ -8,4 +9,9 @@ export PATH="${CARGO_HOME:-$HOME/.cargo}/bin:$PATH"
 if ! command -v mpirun >/dev/null 2>&1 || ! command -v h5diff >/dev/null 2>&1 || [ ! -d "$HDF5_DIR" ]; then
   scripts/setup.sh
 fi
-cargo test --release --locked -- --test-threads=2
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+cargo test --release --locked -- --test-threads=2 2>&1 | tee "$log"
+# One closing line for the whole suite, summed over the test binaries.
+awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($(i+1) ~ /^passed/) p += $i; if ($(i+1) ~ /^failed/) f += $i } }
+     END { printf "%d passed, %d failed\n", p, f }' "$log"
