@@ -80,7 +80,13 @@ pub fn measure<const D: usize>(
         for d in 0..D {
             moment[d].add(m * x[d]);
         }
-        if nl.short(i).len() >= ATTACHED_NEIGHBOURS {
+        let h2 = physics.short.h * physics.short.h;
+        let within_h = nl
+            .short(i)
+            .iter()
+            .filter(|&&j| (x - p.position[j as usize]).norm_squared() < h2)
+            .count();
+        if within_h >= ATTACHED_NEIGHBOURS {
             x_lo = x_lo.min(x[0]);
             x_hi = x_hi.max(x[0]);
             y_lo = y_lo.min(x[1]);
@@ -113,20 +119,36 @@ pub fn measure<const D: usize>(
 }
 
 /// Four-fold shape mode m4 = |sum r^4 e^{4 i theta}| / sum r^4 about the
-/// centre of mass of 2D points (a square block: 0.43; a round drop: < 0.05).
+/// centroid of 2D points (a square block: 0.43; a round drop: < 0.05).
+/// Exact sums, so the value does not depend on the order of the points.
 pub fn fourfold_mode(points: &[[f64; 2]]) -> f64 {
-    let n = points.len().max(1) as f64;
-    let cx = points.iter().map(|p| p[0]).sum::<f64>() / n;
-    let cy = points.iter().map(|p| p[1]).sum::<f64>() / n;
-    let (mut re, mut im, mut norm) = (0.0, 0.0, 0.0);
-    for p in points {
+    fourfold_mode_in(&Domain::serial(), points)
+}
+
+/// `fourfold_mode` of the points of every rank together.
+pub fn fourfold_mode_in(domain: &Domain, points: &[[f64; 2]]) -> f64 {
+    let n = domain.global_sum_u64(points.len() as u64).max(1) as f64;
+    let sum = |f: &dyn Fn(&[f64; 2]) -> f64| {
+        let mut s = ExactSum::new();
+        points.iter().for_each(|p| s.add(f(p)));
+        domain.global_exact_sum(&s)
+    };
+    let cx = sum(&|p| p[0]) / n;
+    let cy = sum(&|p| p[1]) / n;
+    let weight = |p: &[f64; 2]| {
         let (x, y) = (p[0] - cx, p[1] - cy);
         let r2 = x * x + y * y;
-        let theta = y.atan2(x);
-        re += r2 * r2 * (4.0 * theta).cos();
-        im += r2 * r2 * (4.0 * theta).sin();
-        norm += r2 * r2;
-    }
+        (r2 * r2, 4.0 * y.atan2(x))
+    };
+    let re = sum(&|p| {
+        let (w, a) = weight(p);
+        w * a.cos()
+    });
+    let im = sum(&|p| {
+        let (w, a) = weight(p);
+        w * a.sin()
+    });
+    let norm = sum(&|p| weight(p).0);
     if norm == 0.0 {
         0.0
     } else {

@@ -3,10 +3,40 @@
 use crate::particles::{Kind, Particles};
 use crate::physics::Physics;
 
-/// The stability limits of the current state of the owned fluid particles:
-/// CFL with the vdW sound speed, force, viscous and conduction limits.
-pub fn step_limit<const D: usize>(p: &Particles<D>, physics: &Physics<D>, cfl: f64) -> f64 {
-    let h_e = 0.5 * physics.short.h;
+/// The extremes of the state that the step limits depend on. They are
+/// reduced over ranks one by one (each max or min is exact) before the
+/// limits are formed, so the step does not depend on the decomposition.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StateExtremes {
+    pub sound_speed_max: f64,
+    pub speed_max: f64,
+    pub acceleration_max: f64,
+    pub density_min: f64,
+}
+
+impl StateExtremes {
+    /// As a list of maxima (the minimum negated), for one reduction.
+    pub fn to_maxima(self) -> [f64; 4] {
+        [
+            self.sound_speed_max,
+            self.speed_max,
+            self.acceleration_max,
+            -self.density_min,
+        ]
+    }
+
+    pub fn from_maxima(m: [f64; 4]) -> Self {
+        Self {
+            sound_speed_max: m[0],
+            speed_max: m[1],
+            acceleration_max: m[2],
+            density_min: -m[3],
+        }
+    }
+}
+
+/// The extremes over the owned fluid particles of this rank.
+pub fn state_extremes<const D: usize>(p: &Particles<D>, physics: &Physics<D>) -> StateExtremes {
     let (mut c_max, mut v_max, mut a_max, mut rho_min) = (0.0f64, 0.0f64, 0.0f64, f64::INFINITY);
     for i in 0..p.n_owned {
         if p.kind[i] != Kind::Fluid {
@@ -17,6 +47,19 @@ pub fn step_limit<const D: usize>(p: &Particles<D>, physics: &Physics<D>, cfl: f
         a_max = a_max.max(p.acceleration[i].norm());
         rho_min = rho_min.min(p.density[i]);
     }
+    StateExtremes {
+        sound_speed_max: c_max,
+        speed_max: v_max,
+        acceleration_max: a_max,
+        density_min: rho_min,
+    }
+}
+
+/// The stability limits of a state with these (global) extremes: CFL with
+/// the vdW sound speed, force, viscous and conduction limits (physics.md §9).
+pub fn step_limit<const D: usize>(e: &StateExtremes, physics: &Physics<D>, cfl: f64) -> f64 {
+    let h_e = 0.5 * physics.short.h;
+    let (c_max, v_max, a_max, rho_min) = (e.sound_speed_max, e.speed_max, e.acceleration_max, e.density_min);
     let mut limit = f64::INFINITY;
     if c_max + v_max > 0.0 {
         limit = limit.min(cfl * h_e / (c_max + v_max));

@@ -120,11 +120,10 @@ fn real_main(domain: &Domain, raw: &[String]) -> i32 {
             3
         }
         Err(RunError::Io(m)) => {
-            // An I/O error may hit one rank only (rank 0 writes the CSV and
-            // scene.toml) while the others wait in a collective call: end the
-            // whole job rather than hang.
-            eprintln!("error: rank {}: {m}", domain.rank);
-            domain.abort(1)
+            // Every rank agreed on this failure (Domain::agree), so all of
+            // them return here and MPI finalises normally: no abort, no hang.
+            report(m);
+            1
         }
     }
 }

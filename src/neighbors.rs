@@ -10,6 +10,12 @@
 //! neighbours inside the short radius h, then the fluid neighbours in
 //! h <= r < H (only when a long-range effect is on), and separately the wall
 //! particles inside the wall core radius.
+//!
+//! With a skin s the list is built with every radius grown by s and kept
+//! while no particle has moved s/2: the short part then holds every pair
+//! that can come within h, and the physics loops test the true radius. A
+//! pair of the long part can never come within h (it would have to close
+//! the gap of s).
 
 use crate::particles::{Kind, Particles};
 use nalgebra::SVector;
@@ -39,6 +45,15 @@ impl Cutoffs {
             r = r.max(w);
         }
         r
+    }
+
+    /// Every radius grown by a neighbour-list skin.
+    pub fn widened(&self, skin: f64) -> Self {
+        Self {
+            short: self.short + skin,
+            long: self.long.map(|l| l + skin),
+            wall: self.wall.map(|w| w + skin),
+        }
     }
 }
 
@@ -71,6 +86,12 @@ impl NeighborList {
     #[inline]
     pub fn all(&self, i: usize) -> &[u32] {
         &self.fluid[self.start[i] as usize..self.end[i] as usize]
+    }
+
+    /// The fluid neighbours after the short ones (h <= r < H when built).
+    #[inline]
+    pub fn long_only(&self, i: usize) -> &[u32] {
+        &self.fluid[self.short_end[i] as usize..self.end[i] as usize]
     }
 
     /// Wall particles within the wall core radius.

@@ -14,10 +14,20 @@ pub enum Kind {
     Wall = 1,
 }
 
+/// Which optional derived fields exist (set once by `resize_derived`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct DerivedFields {
+    pub long_density: bool,
+    pub stress_tensor: bool,
+    pub heat_flux: bool,
+}
+
 /// The evolving state plus the fields the passes derive from it.
 #[derive(Clone, Debug, Default)]
 pub struct Particles<const D: usize> {
     pub n_owned: usize,
+    /// The optional derived fields this run allocates.
+    pub fields: DerivedFields,
     /// Global id: row of the particle in every snapshot.
     pub id: Vec<u64>,
     pub kind: Vec<Kind>,
@@ -80,49 +90,146 @@ impl<const D: usize> Particles<D> {
         self.n_owned += 1;
     }
 
-    /// Resize the derived fields to owned + ghosts.
+    /// Choose the optional derived fields and size all derived fields to owned + ghosts.
     pub fn resize_derived(&mut self, need_long_density: bool, need_stress_tensor: bool, need_heat_flux: bool) {
+        self.fields = DerivedFields {
+            long_density: need_long_density,
+            stress_tensor: need_stress_tensor,
+            heat_flux: need_heat_flux,
+        };
+        self.fit_derived();
+    }
+
+    /// Size the derived fields to owned + ghosts (after ghosts were added or dropped).
+    pub fn fit_derived(&mut self) {
         let n = self.len();
         self.density.resize(n, 0.0);
         self.temperature.resize(n, 0.0);
         self.pressure.resize(n, 0.0);
         self.pressure_over_rho2.resize(n, 0.0);
-        if need_stress_tensor {
+        if self.fields.stress_tensor {
             self.stress_over_rho2.resize(n, SMatrix::zeros());
         }
-        if need_long_density {
+        if self.fields.long_density {
             self.density_long.resize(n, 0.0);
         }
-        if need_heat_flux {
+        if self.fields.heat_flux {
             self.heat_flux_over_rho2.resize(n, SVector::zeros());
         }
+    }
+
+    /// Drop every ghost: only the owned particles remain.
+    pub fn drop_ghosts(&mut self) {
+        let n = self.n_owned;
+        self.id.truncate(n);
+        self.kind.truncate(n);
+        self.origin.truncate(n);
+        self.mass.truncate(n);
+        self.position.truncate(n);
+        self.velocity.truncate(n);
+        self.internal_energy.truncate(n);
+        self.acceleration.truncate(n);
+        self.energy_rate.truncate(n);
+        self.density.truncate(n);
+        self.density_long.truncate(n);
+        self.temperature.truncate(n);
+        self.pressure.truncate(n);
+        self.pressure_over_rho2.truncate(n);
+        self.stress_over_rho2.truncate(n);
+        self.heat_flux_over_rho2.truncate(n);
+    }
+
+    /// Keep the owned particles whose flag is true, in their order (ghosts
+    /// must have been dropped). Derived fields of the kept ones are kept too.
+    pub fn retain_owned(&mut self, keep: &[bool]) {
+        debug_assert_eq!(self.len(), self.n_owned, "drop ghosts before retain_owned");
+        fn retain<T: Clone>(v: &mut Vec<T>, keep: &[bool]) {
+            if v.is_empty() {
+                return;
+            }
+            let mut k = keep.iter();
+            v.retain(|_| *k.next().expect("one flag per particle"));
+        }
+        retain(&mut self.id, keep);
+        retain(&mut self.kind, keep);
+        retain(&mut self.origin, keep);
+        retain(&mut self.mass, keep);
+        retain(&mut self.position, keep);
+        retain(&mut self.velocity, keep);
+        retain(&mut self.internal_energy, keep);
+        retain(&mut self.acceleration, keep);
+        retain(&mut self.energy_rate, keep);
+        retain(&mut self.density, keep);
+        retain(&mut self.density_long, keep);
+        retain(&mut self.temperature, keep);
+        retain(&mut self.pressure, keep);
+        retain(&mut self.pressure_over_rho2, keep);
+        retain(&mut self.stress_over_rho2, keep);
+        retain(&mut self.heat_flux_over_rho2, keep);
+        self.n_owned = self.id.len();
+    }
+
+    /// Append a ghost: a read-only copy of another rank's particle. Its
+    /// derived fields arrive later (`fit_derived` sizes them).
+    pub fn push_ghost(&mut self, id: u64, kind: Kind, mass: f64, position: SVector<f64, D>, velocity: SVector<f64, D>) {
+        self.id.push(id);
+        self.kind.push(kind);
+        self.origin.push(-1);
+        self.mass.push(mass);
+        self.position.push(position);
+        self.velocity.push(velocity);
+        self.internal_energy.push(0.0);
+        self.acceleration.push(SVector::zeros());
+        self.energy_rate.push(0.0);
     }
 
     pub fn is_fluid(&self, i: usize) -> bool {
         self.kind[i] == Kind::Fluid
     }
 
-    /// Owned particles only, as a copy (used to keep the last good state).
+    /// The owned particles' evolving state, as a copy (the last good state).
+    /// It carries ids and kinds, so it stays valid when particles migrate.
     pub fn owned_state(&self) -> OwnedState<D> {
         let n = self.n_owned;
         OwnedState {
+            id: self.id[..n].to_vec(),
+            kind: self.kind[..n].to_vec(),
+            origin: self.origin[..n].to_vec(),
+            mass: self.mass[..n].to_vec(),
             position: self.position[..n].to_vec(),
             velocity: self.velocity[..n].to_vec(),
             internal_energy: self.internal_energy[..n].to_vec(),
         }
     }
 
+    /// Replace the owned particles by a saved state (ghosts are dropped;
+    /// accelerations are zero until the next force evaluation).
     pub fn restore(&mut self, state: &OwnedState<D>) {
-        let n = self.n_owned;
-        self.position[..n].copy_from_slice(&state.position);
-        self.velocity[..n].copy_from_slice(&state.velocity);
-        self.internal_energy[..n].copy_from_slice(&state.internal_energy);
+        let fields = self.fields;
+        *self = Self::default();
+        for k in 0..state.id.len() {
+            self.push(
+                state.id[k],
+                state.kind[k],
+                state.origin[k],
+                state.mass[k],
+                state.position[k],
+                state.velocity[k],
+                state.internal_energy[k],
+            );
+        }
+        self.fields = fields;
+        self.fit_derived();
     }
 }
 
 /// The evolving state of the owned particles at one step.
 #[derive(Clone, Debug)]
 pub struct OwnedState<const D: usize> {
+    pub id: Vec<u64>,
+    pub kind: Vec<Kind>,
+    pub origin: Vec<i32>,
+    pub mass: Vec<f64>,
     pub position: Vec<SVector<f64, D>>,
     pub velocity: Vec<SVector<f64, D>>,
     pub internal_energy: Vec<f64>,

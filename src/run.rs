@@ -3,6 +3,8 @@
 //! (keeping the last good state) when the state goes bad.
 
 use crate::diagnostics::{self, Diagnostics};
+use crate::domain::exchange::Decomposition;
+use crate::domain::slabs::{imbalance, Slabs, WorkHistogram};
 use crate::domain::Domain;
 use crate::integrate;
 use crate::io::csv::CsvWriter;
@@ -150,11 +152,48 @@ pub struct Simulation<'d, const D: usize> {
     pub pairs_visited: u64,
     /// Wall-clock seconds spent in each part of the step, for the end-of-run report.
     pub timers: PassTimers,
+    /// Slabs and halo plan of this rank.
+    pub decomposition: Decomposition,
+    pub layout: Layout,
+    /// Owned positions when the neighbour list was built (skin test).
+    built_at: Vec<SVector<f64, D>>,
+    /// Neighbour-list rebuilds so far.
+    pub rebuilds: u64,
+}
+
+/// How the work is laid out: the split axis, the neighbour-list skin and
+/// how often the slab faces move. None of it changes the results.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Layout {
+    pub axis: usize,
+    pub skin: f64,
+    pub rebalance_every: u64,
+}
+
+impl Layout {
+    pub fn from_scene(scene: &Scene) -> Self {
+        let d = &scene.decomposition;
+        Self {
+            axis: d.split_axis.index(),
+            skin: d.skin,
+            rebalance_every: d.rebalance_every,
+        }
+    }
+
+    /// Rebuild every step, never rebalance (relaxation, tests).
+    pub fn plain() -> Self {
+        Self {
+            axis: 0,
+            skin: 0.0,
+            rebalance_every: 0,
+        }
+    }
 }
 
 /// Accumulated wall-clock time of the parts of a step.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PassTimers {
+    pub communication: f64,
     pub neighbours: f64,
     pub density_pass: f64,
     pub heat_flux_pass: f64,
@@ -165,6 +204,7 @@ impl PassTimers {
     /// "name share%" entries of the largest parts, against `total` seconds.
     pub fn report(&self, total: f64) -> String {
         let parts = [
+            ("communication", self.communication),
             ("neighbour search", self.neighbours),
             ("pass 1 (densities)", self.density_pass),
             ("pass 2 (heat flux)", self.heat_flux_pass),
@@ -185,7 +225,8 @@ impl PassTimers {
 }
 
 impl<'d, const D: usize> Simulation<'d, D> {
-    /// Set up and evaluate the forces of the initial state.
+    /// Set up and evaluate the forces of the initial state. Every rank passes
+    /// the same (whole) particle set; each keeps the particles of its slab.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         physics: Physics<D>,
@@ -198,12 +239,32 @@ impl<'d, const D: usize> Simulation<'d, D> {
         cfl: f64,
         adaptive: bool,
         dt_max: f64,
+        layout: Layout,
     ) -> Self {
         particles.resize_derived(
             physics.needs_long_density(),
             physics.viscosity.is_some(),
             physics.conduction.is_some(),
         );
+        let halo_width = physics.cutoffs().max() + layout.skin;
+        // First faces: equal particle counts (every rank holds all particles,
+        // so every rank computes the same faces without communication).
+        let mut counts = WorkHistogram::new(box_min[layout.axis], box_max[layout.axis], 0.5 * halo_width);
+        for x in &particles.position {
+            counts.add(x[layout.axis], 1);
+        }
+        let slabs = if domain.size > 1 {
+            counts.balanced_slabs(layout.axis, domain.size as usize)
+        } else {
+            Slabs::single(layout.axis)
+        };
+        let me = domain.rank as usize;
+        let keep: Vec<bool> = particles
+            .position
+            .iter()
+            .map(|x| slabs.owner(x[layout.axis]) == me)
+            .collect();
+        particles.retain_owned(&keep);
         let mut sim = Self {
             physics,
             particles,
@@ -222,37 +283,149 @@ impl<'d, const D: usize> Simulation<'d, D> {
             dt_max,
             pairs_visited: 0,
             timers: PassTimers::default(),
+            decomposition: Decomposition::new(slabs, halo_width),
+            layout,
+            built_at: Vec::new(),
+            rebuilds: 0,
         };
-        sim.evaluate_forces();
+        sim.evaluate_forces(true);
+        // Then faces by the measured work (neighbour pairs) of the first list.
+        if layout.rebalance_every > 0 && domain.size > 1 {
+            sim.rebalance();
+            sim.migrate();
+            sim.evaluate_forces(true);
+        }
         if adaptive {
             sim.dt = sim.dt.min(sim.stable_dt());
         }
         sim
     }
 
-    /// Neighbour search and the passes of one force evaluation.
-    pub fn evaluate_forces(&mut self) {
-        self.domain.exchange_halo();
+    /// Send owned particles that left this rank's slab to their owners.
+    pub fn migrate(&mut self) {
         let clock = Instant::now();
-        self.neighbors = neighbors::build(&self.particles, &self.physics.cutoffs(), &self.origin);
+        self.decomposition.migrate(self.domain, &mut self.particles);
+        self.timers.communication += clock.elapsed().as_secs_f64();
+    }
+
+    /// The work of each owned particle: one plus its neighbour entries.
+    fn particle_work(&self, i: usize) -> u64 {
+        let nl = &self.neighbors;
+        if i < nl.start.len() && self.particles.is_fluid(i) {
+            1 + (nl.end[i] - nl.start[i]) as u64 + (nl.wall_end[i] - nl.wall_start[i]) as u64
+        } else {
+            1
+        }
+    }
+
+    /// Move the slab faces so that every rank gets about the same work, as
+    /// measured by the neighbour pairs of the current list (a count, not a
+    /// clock, so the faces and the log are reproducible). Collective; the
+    /// caller migrates and rebuilds next.
+    pub fn rebalance(&mut self) -> (f64, f64) {
+        let axis = self.layout.axis;
+        let mut local = WorkHistogram::new(
+            self.box_min[axis],
+            self.box_max[axis],
+            0.5 * self.decomposition.halo_width,
+        );
+        let mut mine = 0u64;
+        for i in 0..self.particles.n_owned {
+            let w = self.particle_work(i);
+            local.add(self.particles.position[i][axis], w);
+            mine += w;
+        }
+        let before = imbalance(&self.domain.all_gather_u64(mine));
+        let global = WorkHistogram {
+            work: self.domain.global_sum_u64_vec(&local.work),
+            ..local
+        };
+        let slabs = global.balanced_slabs(axis, self.domain.size as usize);
+        let after = imbalance(&slabs.work_per_rank(&global));
+        if self.domain.is_root() {
+            let inner = &slabs.faces[1..slabs.faces.len() - 1];
+            log::info!(
+                "step {}: rebalance: work imbalance (max/mean neighbour entries per rank) {before:.3} -> {after:.3} (predicted); faces {:?}",
+                self.step,
+                inner.iter().map(|f| (f * 1000.0).round() / 1000.0).collect::<Vec<_>>()
+            );
+        }
+        self.decomposition.slabs = slabs;
+        (before, after)
+    }
+
+    /// Is a neighbour-list rebuild due (collective)? With a skin s, when some
+    /// particle has moved s/2 since the last build; always without a skin,
+    /// and on rebalance steps.
+    fn rebuild_due(&self) -> bool {
+        if self.layout.skin <= 0.0 || self.rebalance_due() {
+            return true;
+        }
+        let p = &self.particles;
+        let mut moved2 = 0.0f64;
+        for i in 0..p.n_owned {
+            if p.kind[i] == Kind::Fluid {
+                moved2 = moved2.max((p.position[i] - self.built_at[i]).norm_squared());
+            }
+        }
+        // NaN positions count as "moved": rebuild, and the state check reports them.
+        let moved2 = if moved2.is_nan() { f64::INFINITY } else { moved2 };
+        let half_skin = 0.5 * self.layout.skin;
+        self.domain.global_max(moved2) >= half_skin * half_skin
+    }
+
+    /// Is the step about to be taken a rebalance step? The list is rebuilt
+    /// on these steps whatever the rank count, because the order of a list
+    /// depends on the positions it was built from: the rebuild steps must be
+    /// the same in serial and parallel runs (the faces move only with ranks).
+    fn rebalance_due(&self) -> bool {
+        let n = self.layout.rebalance_every;
+        n > 0 && (self.step + 1).is_multiple_of(n)
+    }
+
+    /// Neighbour search and the passes of one force evaluation, with the halo
+    /// exchanges between them. `rebuild`: new halo plan and neighbour list
+    /// (after a migration); otherwise the ghosts' positions are refreshed.
+    pub fn evaluate_forces(&mut self, rebuild: bool) {
+        let clock = Instant::now();
+        if rebuild {
+            self.decomposition.build_halo(self.domain, &mut self.particles);
+        } else {
+            self.decomposition.update_halo(self.domain, &mut self.particles);
+        }
+        let t0 = Instant::now();
+        if rebuild {
+            let cutoffs = self.physics.cutoffs().widened(self.layout.skin);
+            self.neighbors = neighbors::build(&self.particles, &cutoffs, &self.origin);
+            self.built_at = self.particles.position[..self.particles.n_owned].to_vec();
+            self.rebuilds += 1;
+        }
         self.pairs_visited += self.neighbors.pairs;
         let t1 = Instant::now();
         self.physics.density_pass(&mut self.particles, &self.neighbors);
         let t2 = Instant::now();
-        self.physics.heat_flux_pass(&mut self.particles, &self.neighbors);
+        self.decomposition
+            .exchange_pass1_fields(self.domain, &mut self.particles);
         let t3 = Instant::now();
-        self.physics.force_pass(&mut self.particles, &self.neighbors);
+        self.physics.heat_flux_pass(&mut self.particles, &self.neighbors);
         let t4 = Instant::now();
-        self.timers.neighbours += (t1 - clock).as_secs_f64();
-        self.timers.density_pass += (t2 - t1).as_secs_f64();
-        self.timers.heat_flux_pass += (t3 - t2).as_secs_f64();
-        self.timers.force_pass += (t4 - t3).as_secs_f64();
+        self.decomposition.exchange_heat_flux(self.domain, &mut self.particles);
+        let t5 = Instant::now();
+        self.physics.force_pass(&mut self.particles, &self.neighbors);
+        let t6 = Instant::now();
+        let secs = |a: Instant, b: Instant| (b - a).as_secs_f64();
+        self.timers.communication += secs(clock, t0) + secs(t2, t3) + secs(t4, t5);
+        self.timers.neighbours += secs(t0, t1);
+        self.timers.density_pass += secs(t1, t2);
+        self.timers.heat_flux_pass += secs(t3, t4);
+        self.timers.force_pass += secs(t5, t6);
     }
 
     /// The global stable step, capped by dt_max.
     pub fn stable_dt(&self) -> f64 {
-        let local = integrate::step_limit(&self.particles, &self.physics, self.cfl);
-        self.domain.global_min(local).min(self.dt_max)
+        let local = integrate::state_extremes(&self.particles, &self.physics).to_maxima();
+        let global = integrate::StateExtremes::from_maxima(self.domain.global_max_array(local));
+        integrate::step_limit(&global, &self.physics, self.cfl).min(self.dt_max)
     }
 
     /// One kick-drift-kick step of length `self.dt`. Forces are evaluated
@@ -263,12 +436,18 @@ impl<'d, const D: usize> Simulation<'d, D> {
         let energy_mode = self.physics.energy_mode();
         integrate::kick(&mut self.particles, 0.5 * dt, energy_mode);
         integrate::drift(&mut self.particles, dt);
-        self.domain.migrate();
+        let rebuild = self.rebuild_due();
+        if rebuild {
+            if self.rebalance_due() && self.domain.size > 1 {
+                self.rebalance();
+            }
+            self.migrate();
+        }
         let n = self.particles.n_owned;
         let half_velocity = self.particles.velocity[..n].to_vec();
         let half_energy = self.particles.internal_energy[..n].to_vec();
         integrate::kick(&mut self.particles, 0.5 * dt, energy_mode);
-        self.evaluate_forces();
+        self.evaluate_forces(rebuild);
         self.particles.velocity[..n].copy_from_slice(&half_velocity);
         if energy_mode {
             self.particles.internal_energy[..n].copy_from_slice(&half_energy);
@@ -346,13 +525,16 @@ impl<'d, const D: usize> Simulation<'d, D> {
 }
 
 /// Relax one drop alone in vacuum: isothermal at T0, the scene's fluid effects
-/// without wall and gravity, fixed dt. Returns positions centred on the centroid.
+/// without wall and gravity, fixed dt. Runs over all ranks of `domain` (each
+/// its slab of the drop) and returns, on every rank, the relaxed positions in
+/// id order, centred on the centroid.
 fn relax_drop<const D: usize>(
     scene: &Scene,
     physics: &Physics<D>,
     points: Vec<SVector<f64, D>>,
     relax: &crate::scene::schema::Relax,
     drop_index: usize,
+    domain: &Domain,
 ) -> Result<Vec<SVector<f64, D>>, SceneError> {
     let mut vacuum = physics.clone();
     vacuum.wall = None;
@@ -367,12 +549,10 @@ fn relax_drop<const D: usize>(
     }
     let (lo, hi) = bounding_box(&points);
     let pad = SVector::<f64, D>::repeat(10.0 * physics.cutoffs().max() + (hi - lo).max());
-    // Relaxation runs redundantly in a serial domain: every rank gets the same drop.
-    let serial = Domain::serial();
     let mut sim = Simulation::new(
         vacuum,
         p,
-        &serial,
+        domain,
         lo - pad,
         hi + pad,
         None,
@@ -380,23 +560,41 @@ fn relax_drop<const D: usize>(
         0.25,
         false,
         f64::INFINITY,
+        Layout {
+            rebalance_every: 0,
+            ..Layout::from_scene(scene)
+        },
     );
     sim.density_limit = scene.run.density_limit;
     let keep = 1.0 - relax.damping;
     for _ in 0..relax.steps {
         sim.step();
-        for v in sim.particles.velocity.iter_mut() {
+        let n = sim.particles.n_owned;
+        for v in sim.particles.velocity[..n].iter_mut() {
             *v *= keep;
         }
-        if let Some(f) = sim.check_state() {
+        if let Some(what) = shared_failure(domain, sim.check_state(), true) {
             return Err(SceneError::new(
                 "relax",
-                &format!("relaxation of drop {drop_index} became unstable at step {}: particle {} {} {}", f.step, f.particle, f.quantity, f.detail),
+                &format!("relaxation of drop {drop_index} became unstable at {what}"),
                 "a drop spacing whose lattice density is nearer the liquid's, a smaller relax.dt, or more relax.damping",
             ));
         }
     }
-    let x = sim.particles.position[..sim.particles.n_owned].to_vec();
+    // Every rank needs the whole relaxed drop to place it: gather (id, x).
+    let p = &sim.particles;
+    let mut mine = Vec::with_capacity(p.n_owned * (D + 1));
+    for i in 0..p.n_owned {
+        mine.push(f64::from_bits(p.id[i]));
+        mine.extend_from_slice(p.position[i].as_slice());
+    }
+    let all = domain.all_gather_f64(&mine);
+    let mut records: Vec<&[f64]> = all.chunks_exact(D + 1).collect();
+    records.sort_unstable_by_key(|r| r[0].to_bits());
+    let x: Vec<SVector<f64, D>> = records
+        .iter()
+        .map(|r| SVector::<f64, D>::from_column_slice(&r[1..]))
+        .collect();
     let c = centroid(&x);
     Ok(x.iter().map(|p| p - c).collect())
 }
@@ -413,7 +611,11 @@ fn bounding_box<const D: usize>(points: &[SVector<f64, D>]) -> (SVector<f64, D>,
 
 /// The initial particles of a scene: drops (relaxed and placed), then wall.
 /// Ids: drop 0's particles first, then drop 1's, ..., then the wall.
-pub fn initial_particles<const D: usize>(setup: &Setup, physics: &Physics<D>) -> Result<Particles<D>, SceneError> {
+pub fn initial_particles<const D: usize>(
+    setup: &Setup,
+    physics: &Physics<D>,
+    domain: &Domain,
+) -> Result<Particles<D>, SceneError> {
     let scene = &setup.scene;
     let mut drops: Vec<Vec<SVector<f64, D>>> = Vec::new();
     let mut relaxed: HashMap<String, Vec<SVector<f64, D>>> = HashMap::new();
@@ -430,7 +632,7 @@ pub fn initial_particles<const D: usize>(setup: &Setup, physics: &Physics<D>) ->
                         points.len(),
                         relax.steps
                     );
-                    let done = relax_drop(scene, physics, points, relax, k)?;
+                    let done = relax_drop(scene, physics, points, relax, k, domain)?;
                     relaxed.insert(key, done.clone());
                     done
                 }
@@ -615,12 +817,14 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             domain.size,
             physics.active_effects().join(", ")
         );
-        if domain.size > 1 {
-            log::info!(
-                "domain: one slab for now, so rank 0 holds every particle and ranks 1..{} are empty (they take part in every collective call; the files are those of a serial run)",
-                domain.size - 1
-            );
-        }
+        let dec = &scene.decomposition;
+        log::info!(
+            "decomposition: {} slab(s) across {:?}, faces rebalanced every {} steps, neighbour-list skin {}",
+            domain.size,
+            dec.split_axis,
+            dec.rebalance_every,
+            dec.skin
+        );
         log::info!(
             "mode: {}; liquid density at T0 = {:.4}; h = {}, H = {}",
             if physics.energy_mode() {
@@ -639,8 +843,8 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             );
         }
     }
-    // Every rank builds the same initial state; with one slab rank 0 keeps it.
-    let all = initial_particles::<D>(setup, &physics).map_err(RunError::Scene)?;
+    // Every rank builds the same initial state; Simulation::new keeps its slab.
+    let all = initial_particles::<D>(setup, &physics, domain).map_err(RunError::Scene)?;
     let positions: Vec<SVector<f64, D>> = all.position.clone();
     let (lo, hi) = bounding_box(&positions);
     let (box_min, box_max) = match &scene.domain {
@@ -662,19 +866,14 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             "a domain.min/domain.max that contains every initial particle (or leave [domain] out)",
         )));
     }
-    let particles = if domain.owns_initial_particles() {
-        all
-    } else {
-        Particles::default()
-    };
-    let n_total = domain.global_sum_u64(particles.n_owned as u64);
-    let n_fluid_local = (0..particles.n_owned).filter(|&i| particles.is_fluid(i)).count() as u64;
+    let n_total = all.len() as u64;
+    let n_fluid = (0..all.len()).filter(|&i| all.is_fluid(i)).count() as u64;
     let adaptive = scene.time.mode == TimeStepMode::Adaptive;
     let wall_b = scene.wall.as_ref().map(WallFootprint::from_scene);
     let wall_top = scene.wall.as_ref().map(|w| w.y);
     let mut sim = Simulation::new(
         physics,
-        particles,
+        all,
         domain,
         box_min,
         box_max,
@@ -683,6 +882,7 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
         scene.time.cfl,
         adaptive,
         scene.time.dt_max.unwrap_or(f64::INFINITY),
+        Layout::from_scene(scene),
     );
     sim.density_limit = scene.run.density_limit;
     // Energy mode starts from u = c_v T0 - a rho* of the initial density.
@@ -696,20 +896,14 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
                 sim.particles.internal_energy[i] = sim.physics.internal_energy_at(scene.material.temperature, rho_star);
             }
         }
-        sim.evaluate_forces();
+        sim.evaluate_forces(true);
         // The first step limit was taken while u was not yet set: take it again.
         if adaptive {
             sim.dt = scene.time.dt.min(sim.stable_dt());
         }
     }
-    // Every rank must take the same branch: the ranks that own no bad
-    // particle learn of it through the collective `any`.
-    let initial = sim.check_state();
-    if domain.any(initial.is_some()) {
-        let what = match initial {
-            Some(f) => format!("particle {} {} {}", f.particle, f.quantity, f.detail),
-            None => "another rank found a bad particle".into(),
-        };
+    // Every rank takes the same branch with the same message.
+    if let Some(what) = shared_failure(domain, sim.check_state(), false) {
         return Err(RunError::Scene(SceneError::new(
             "drop",
             &format!("the initial state is bad: {what}"),
@@ -718,19 +912,26 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     }
 
     // ---- only now is output written ----
+    // Every I/O outcome is agreed among the ranks, so that a failure on one
+    // rank (rank 0 alone writes the CSV) stops all of them with its message.
+    let agreed = |r: Result<(), String>| domain.agree(r).map_err(RunError::Io);
     let snapshots = output_dir.join("snapshots");
-    std::fs::create_dir_all(&snapshots)
-        .map_err(|e| RunError::Io(format!("{}: cannot create: {e}", snapshots.display())))?;
-    if domain.is_root() {
+    agreed(std::fs::create_dir_all(&snapshots).map_err(|e| format!("{}: cannot create: {e}", snapshots.display())))?;
+    let scene_record = if domain.is_root() {
         // Record where the output really went (--output may differ from output.dir).
         let mut recorded = scene.clone();
         recorded.output.dir = output_dir.display().to_string();
-        let resolved =
-            toml::to_string(&recorded).map_err(|e| RunError::Io(format!("cannot serialise the scene: {e}")))?;
         let header = "# Every value of the scene as dropmpi resolved it (defaults and [units] filled in).\n";
-        std::fs::write(output_dir.join("scene.toml"), format!("{header}{resolved}"))
-            .map_err(|e| RunError::Io(format!("{}: {e}", output_dir.join("scene.toml").display())))?;
-    }
+        toml::to_string(&recorded)
+            .map_err(|e| format!("cannot serialise the scene: {e}"))
+            .and_then(|resolved| {
+                let path = output_dir.join("scene.toml");
+                std::fs::write(&path, format!("{header}{resolved}")).map_err(|e| format!("{}: {e}", path.display()))
+            })
+    } else {
+        Ok(())
+    };
+    agreed(scene_record)?;
     let meta = |sim: &Simulation<D>| SnapshotMeta {
         time: sim.time,
         step: sim.step,
@@ -739,7 +940,13 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     };
     let write_snap = |sim: &Simulation<D>| -> Result<(), RunError> {
         let path = snapshots.join(format!("snap_{:08}.h5", sim.step));
-        snapshot::write_snapshot(domain, &path, &sim.particles, &sim.physics, &meta(sim)).map_err(RunError::Io)
+        agreed(snapshot::write_snapshot(
+            domain,
+            &path,
+            &sim.particles,
+            &sim.physics,
+            &meta(sim),
+        ))
     };
     let write_row = |sim: &Simulation<D>, csv: &mut CsvWriter| -> Result<Diagnostics, RunError> {
         let d = diagnostics::measure(domain, &sim.particles, &sim.physics, &sim.neighbors, wall_top);
@@ -747,8 +954,7 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             .iter()
             .map(|c| c.1)
             .collect();
-        csv.row(&values)
-            .map_err(|e| RunError::Io(format!("diagnostics.csv: {e}")))?;
+        agreed(csv.row(&values).map_err(|e| format!("diagnostics.csv: {e}")))?;
         Ok(d)
     };
     let csv_path = output_dir.join("diagnostics.csv");
@@ -759,8 +965,10 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             .map(|c| c.0.to_string())
             .collect()
     };
-    let mut csv = CsvWriter::create(&csv_path, &header, domain.is_root())
-        .map_err(|e| RunError::Io(format!("{}: {e}", csv_path.display())))?;
+    let created =
+        CsvWriter::create(&csv_path, &header, domain.is_root()).map_err(|e| format!("{}: {e}", csv_path.display()));
+    agreed(created.as_ref().map(|_| ()).map_err(String::clone))?;
+    let mut csv = created.map_err(RunError::Io)?;
 
     write_snap(&sim)?;
     let mut last = write_row(&sim, &mut csv)?;
@@ -771,7 +979,6 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
         (None, Some(t)) => sim.time >= t * (1.0 - 1e-12),
         (None, None) => true,
     };
-    let n_fluid = domain.global_sum_u64(n_fluid_local);
     if domain.is_root() {
         log::info!(
             "{n_total} particles ({n_fluid} fluid); dt = {:.4e}; writing to {}",
@@ -791,8 +998,7 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             sim.dt = sim.dt.min(t - sim.time);
         }
         sim.step();
-        let failure = sim.check_state();
-        if domain.any(failure.is_some()) {
+        if let Some(failure) = shared_failure(domain, sim.check_state(), true) {
             return Err(stop_unstable(
                 &mut sim,
                 &good,
@@ -834,7 +1040,7 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             );
         }
     }
-    csv.flush().map_err(|e| RunError::Io(format!("diagnostics.csv: {e}")))?;
+    agreed(csv.flush().map_err(|e| format!("diagnostics.csv: {e}")))?;
     let wall = started.elapsed().as_secs_f64();
     let pairs = domain.global_sum_u64(sim.pairs_visited);
     if domain.is_root() {
@@ -865,36 +1071,49 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     })
 }
 
-/// m4 of the fluid of a 2D simulation (only rank 0's particles with one slab).
+/// m4 of the fluid of a 2D simulation, over all ranks (collective).
 fn fourfold_of<const D: usize>(sim: &Simulation<D>) -> f64 {
     let p = &sim.particles;
-    let mut order: Vec<usize> = (0..p.n_owned).filter(|&i| p.is_fluid(i)).collect();
-    order.sort_unstable_by_key(|&i| p.id[i]);
-    let pts: Vec<[f64; 2]> = order.iter().map(|&i| [p.position[i][0], p.position[i][1]]).collect();
-    diagnostics::fourfold_mode(&pts)
+    let pts: Vec<[f64; 2]> = (0..p.n_owned)
+        .filter(|&i| p.is_fluid(i))
+        .map(|i| [p.position[i][0], p.position[i][1]])
+        .collect();
+    diagnostics::fourfold_mode_in(sim.domain, &pts)
+}
+
+/// The failure with the lowest particle id over all ranks, described the
+/// same on every rank (None when no rank found one). Collective.
+fn shared_failure(domain: &Domain, local: Option<StateFailure>, with_step: bool) -> Option<String> {
+    domain.first_message(local.map(|f| {
+        let step = if with_step {
+            format!("step {}: ", f.step)
+        } else {
+            String::new()
+        };
+        (
+            f.particle,
+            format!("{step}particle {}: {} {}", f.particle, f.quantity, f.detail),
+        )
+    }))
 }
 
 /// The state went bad: restore the last good state, write it as a snapshot,
-/// and describe the failure.
+/// and describe the failure. Collective.
 fn stop_unstable<const D: usize>(
     sim: &mut Simulation<D>,
     good: &OwnedState<D>,
     good_time: f64,
-    failure: Option<StateFailure>,
+    failure: String,
     write_snap: &dyn Fn(&Simulation<D>) -> Result<(), RunError>,
     csv: &mut CsvWriter,
 ) -> RunError {
-    let bad_step = sim.step;
     sim.particles.restore(good);
     sim.step -= 1;
     sim.time = good_time;
-    sim.evaluate_forces();
+    sim.migrate();
+    sim.evaluate_forces(true);
     let _ = csv.flush();
     let saved = write_snap(sim);
-    let what = match failure {
-        Some(f) => format!("step {}: particle {}: {} {}", f.step, f.particle, f.quantity, f.detail),
-        None => format!("step {bad_step}: another rank found a bad particle"),
-    };
     let kept = match saved {
         Ok(()) => format!(
             "last good state (step {}) written to snapshots/snap_{:08}.h5",
@@ -903,7 +1122,7 @@ fn stop_unstable<const D: usize>(
         Err(RunError::Io(e)) => format!("could not write the last good state: {e}"),
         Err(_) => "could not write the last good state".into(),
     };
-    RunError::Unstable(format!("the run became unstable at {what}; {kept}"))
+    RunError::Unstable(format!("the run became unstable at {failure}; {kept}"))
 }
 
 /// `dropmpi check`: build the physics and the unrelaxed initial particles,
@@ -912,8 +1131,18 @@ pub fn check_initial_state(setup: &Setup) -> Result<String, SceneError> {
     let mut unrelaxed = setup.clone();
     unrelaxed.scene.relax = None;
     let n = match setup.scene.dimension {
-        2 => initial_particles::<2>(&unrelaxed, &build_physics::<2>(&setup.scene, setup.rho_liquid))?.len(),
-        _ => initial_particles::<3>(&unrelaxed, &build_physics::<3>(&setup.scene, setup.rho_liquid))?.len(),
+        2 => initial_particles::<2>(
+            &unrelaxed,
+            &build_physics::<2>(&setup.scene, setup.rho_liquid),
+            &Domain::serial(),
+        )?
+        .len(),
+        _ => initial_particles::<3>(
+            &unrelaxed,
+            &build_physics::<3>(&setup.scene, setup.rho_liquid),
+            &Domain::serial(),
+        )?
+        .len(),
     };
     Ok(format!(
         "{n} particles, {}D{}",

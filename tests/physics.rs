@@ -19,7 +19,7 @@ use dropmpi::physics::pressure::{isotropic_pair, tensor_pair};
 use dropmpi::physics::thermostat::Thermostat;
 use dropmpi::physics::viscosity::Viscosity;
 use dropmpi::physics::{CaloricDensity, Physics};
-use dropmpi::run::{build_physics, initial_particles, Simulation};
+use dropmpi::run::{build_physics, initial_particles, Layout, Simulation};
 use dropmpi::scene::init::{drop_lattice, lattice_density};
 use dropmpi::scene::schema::{BarrierCheck, Drop, Placement, Shape, WallSection};
 use dropmpi::scene::wall::wall_barrier;
@@ -661,7 +661,19 @@ fn momentum_conserved_to_round_off() {
     let domain = Domain::serial();
     let lo = SVector::<f64, 2>::repeat(-50.0);
     let hi = SVector::<f64, 2>::repeat(60.0);
-    let mut sim = Simulation::new(physics, p, &domain, lo, hi, None, 0.01, 0.25, false, f64::INFINITY);
+    let mut sim = Simulation::new(
+        physics,
+        p,
+        &domain,
+        lo,
+        hi,
+        None,
+        0.01,
+        0.25,
+        false,
+        f64::INFINITY,
+        Layout::plain(),
+    );
 
     let (f, f_abs) = total_force(&sim.particles);
     println!(
@@ -729,9 +741,9 @@ center = [0.0, 0.0]
     let physics = build_physics::<2>(&setup.scene, setup.rho_liquid);
     assert!(physics.energy_mode() && physics.viscosity.is_none() && physics.artificial_viscosity.is_none());
     assert_eq!(physics.heat_capacity, 1.0);
-    let particles = initial_particles::<2>(&setup, &physics).expect("initial particles");
-    assert_eq!(particles.n_owned, 100);
     let domain = Domain::serial();
+    let particles = initial_particles::<2>(&setup, &physics, &domain).expect("initial particles");
+    assert_eq!(particles.n_owned, 100);
     let lo = SVector::<f64, 2>::repeat(-60.0);
     let hi = SVector::<f64, 2>::repeat(60.0);
     let mut sim = Simulation::new(
@@ -745,13 +757,14 @@ center = [0.0, 0.0]
         0.25,
         false,
         f64::INFINITY,
+        Layout::plain(),
     );
     // As run_dimension: u = c_v T0 - a rho of the initial density, then re-evaluate.
     for i in 0..sim.particles.n_owned {
         let rho = sim.particles.density[i];
         sim.particles.internal_energy[i] = sim.physics.internal_energy_at(0.4, rho);
     }
-    sim.evaluate_forces();
+    sim.evaluate_forces(true);
     for i in 0..sim.particles.n_owned {
         assert!(
             (sim.particles.temperature[i] - 0.4).abs() < 1e-12,
@@ -898,12 +911,12 @@ fn wall_barrier_matches_reference_and_scales() {
 #[test]
 fn nan_state_is_reported() {
     use dropmpi::domain::Domain;
-    use dropmpi::run::{build_physics, initial_particles, Simulation};
+    use dropmpi::run::{build_physics, initial_particles, Layout, Simulation};
     let text = "dimension = 2\n[output]\ndir = \"unused\"\n[run]\nsteps = 1\n[[drop]]\nshape = \"block\"\nn = [5, 5]\ncenter = [0.0, 0.0]\n[attraction]\n[thermostat]\n";
     let setup = dropmpi::scene::validate::validate(dropmpi::scene::parse(text, &[]).unwrap()).unwrap();
     let physics = build_physics::<2>(&setup.scene, setup.rho_liquid);
-    let particles = initial_particles::<2>(&setup, &physics).unwrap();
     let domain = Domain::serial();
+    let particles = initial_particles::<2>(&setup, &physics, &domain).unwrap();
     let lo = nalgebra::SVector::<f64, 2>::repeat(-50.0);
     let hi = nalgebra::SVector::<f64, 2>::repeat(50.0);
     let mut sim = Simulation::new(
@@ -917,6 +930,7 @@ fn nan_state_is_reported() {
         0.25,
         false,
         f64::INFINITY,
+        Layout::plain(),
     );
     assert!(sim.check_state().is_none());
     let victim = 7;

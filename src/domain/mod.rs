@@ -2,16 +2,32 @@
 //! rank holds which particles), global reductions, and the communicator that
 //! parallel HDF5 uses. The physics never sees it.
 //!
-//! Decomposition now: one slab. Every particle starts on rank 0 and ranks
-//! 1..n are empty (legal in the design) but take part in every collective
-//! call: reductions, parallel HDF5, the stop decision. The slab split,
-//! migration and halo exchange of width H come with the distributed-memory
-//! issue and slot in at `migrate` and `exchange_halo`.
+//! The decomposition is a set of slabs along one axis (`slabs.rs`); owned
+//! particles migrate to the rank of their slab and ghosts within the halo
+//! width come from every rank whose slab is that close (`exchange.rs`).
+//! A serial domain (no communicator) is one slab and never exchanges.
+
+pub mod exchange;
+pub mod slabs;
 
 use crate::exact_sum::ExactSum;
 use mpi::collective::SystemOperation;
+use mpi::datatype::{Partition, PartitionMut};
 use mpi::topology::{Communicator, SimpleCommunicator};
 use mpi::traits::*;
+use mpi::Count;
+
+/// Offsets of consecutive runs of these lengths (MPI "displacements").
+fn displacements(counts: &[Count]) -> Vec<Count> {
+    counts
+        .iter()
+        .scan(0 as Count, |acc, &c| {
+            let d = *acc;
+            *acc += c;
+            Some(d)
+        })
+        .collect()
+}
 
 /// The process group a run lives in.
 pub struct Domain {
@@ -49,11 +65,6 @@ impl Domain {
         self.world.as_ref()
     }
 
-    /// Does this rank own the initial particles? (One slab: rank 0 owns all.)
-    pub fn owns_initial_particles(&self) -> bool {
-        self.rank == 0
-    }
-
     fn reduce_f64(&self, local: f64, op: SystemOperation) -> f64 {
         match &self.world {
             None => local,
@@ -73,6 +84,18 @@ impl Domain {
     /// Global maximum (exact).
     pub fn global_max(&self, local: f64) -> f64 {
         self.reduce_f64(local, SystemOperation::max())
+    }
+
+    /// Element-wise global maximum of a few values (exact), in one reduction.
+    pub fn global_max_array<const N: usize>(&self, local: [f64; N]) -> [f64; N] {
+        match &self.world {
+            None => local,
+            Some(w) => {
+                let mut out = [0.0f64; N];
+                w.all_reduce_into(&local[..], &mut out[..], SystemOperation::max());
+                out
+            }
+        }
     }
 
     /// Global integer sum (exact).
@@ -120,15 +143,130 @@ impl Domain {
         self.global_max(if flag { 1.0 } else { 0.0 }) > 0.0
     }
 
-    /// Move particles that crossed a slab face to their new owner. With one
-    /// slab nothing crosses.
-    pub fn migrate(&self) {}
+    /// Element-wise global sum of integer vectors (exact).
+    pub fn global_sum_u64_vec(&self, local: &[u64]) -> Vec<u64> {
+        match &self.world {
+            None => local.to_vec(),
+            Some(w) => {
+                let mut out = vec![0u64; local.len()];
+                w.all_reduce_into(local, &mut out[..], SystemOperation::sum());
+                out
+            }
+        }
+    }
 
-    /// Copy particles within the halo width of a slab face to the neighbour
-    /// slabs as ghosts. With one slab there are no ghosts.
-    pub fn exchange_halo(&self) {}
+    /// One value from every rank, in rank order.
+    pub fn all_gather_u64(&self, local: u64) -> Vec<u64> {
+        match &self.world {
+            None => vec![local],
+            Some(w) => {
+                let mut out = vec![0u64; self.size as usize];
+                w.all_gather_into(&local, &mut out[..]);
+                out
+            }
+        }
+    }
 
-    /// End the whole job after a failure on this rank alone (never a hang).
+    /// Every rank's values, concatenated in rank order, on every rank.
+    pub fn all_gather_f64(&self, local: &[f64]) -> Vec<f64> {
+        let Some(w) = &self.world else {
+            return local.to_vec();
+        };
+        let counts: Vec<Count> = self
+            .all_gather_u64(local.len() as u64)
+            .iter()
+            .map(|&c| c as Count)
+            .collect();
+        let displs = displacements(&counts);
+        let mut all = vec![0.0f64; counts.iter().map(|&c| c as usize).sum()];
+        {
+            let mut recv = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
+            w.all_gather_varcount_into(local, &mut recv);
+        }
+        all
+    }
+
+    /// All-to-all of f64 runs: `out[r]` goes to rank r (the entry for this
+    /// rank must be empty). Returns what arrived, concatenated in source-rank
+    /// order, with the count from each source. `expected` skips the count
+    /// exchange when the receiver already knows the counts (halo plans).
+    pub fn exchange_with_counts(&self, out: &[Vec<f64>], expected: Option<&[usize]>) -> (Vec<f64>, Vec<usize>) {
+        let Some(w) = &self.world else {
+            return (Vec::new(), vec![0]);
+        };
+        let size = self.size as usize;
+        debug_assert_eq!(out.len(), size);
+        let send_counts: Vec<Count> = out.iter().map(|o| o.len() as Count).collect();
+        let recv_counts: Vec<Count> = match expected {
+            Some(e) => e.iter().map(|&c| c as Count).collect(),
+            None => {
+                let mut r = vec![0 as Count; size];
+                w.all_to_all_into(&send_counts[..], &mut r[..]);
+                r
+            }
+        };
+        let send_displs = displacements(&send_counts);
+        let recv_displs = displacements(&recv_counts);
+        let flat: Vec<f64> = out.concat();
+        let mut arrived = vec![0.0f64; recv_counts.iter().map(|&c| c as usize).sum()];
+        {
+            let send = Partition::new(&flat[..], &send_counts[..], &send_displs[..]);
+            let mut recv = PartitionMut::new(&mut arrived[..], &recv_counts[..], &recv_displs[..]);
+            w.all_to_all_varcount_into(&send, &mut recv);
+        }
+        (arrived, recv_counts.iter().map(|&c| c as usize).collect())
+    }
+
+    /// `exchange_with_counts` without the counts.
+    pub fn exchange(&self, out: &[Vec<f64>], expected: Option<&[usize]>) -> Vec<f64> {
+        self.exchange_with_counts(out, expected).0
+    }
+
+    /// Of the ranks that hold a (key, message), the message with the smallest
+    /// key, on every rank (None when no rank holds one). Used so that a
+    /// failure found on any rank is reported, the same, by all of them.
+    pub fn first_message(&self, local: Option<(u64, String)>) -> Option<String> {
+        let Some(w) = &self.world else {
+            return local.map(|l| l.1);
+        };
+        let key = local.as_ref().map(|l| l.0).unwrap_or(u64::MAX);
+        if !self.any(local.is_some()) {
+            return None;
+        }
+        // Gathered and searched here rather than reduced with MPI_MIN: an
+        // MPI_MIN over MPI_UINT64_T gave u64::MAX in a three-rank run with
+        // Debian's MPICH 4.0.2 (ch4:ucx); not investigated further.
+        let keys = self.all_gather_u64(key);
+        let least = *keys.iter().min().expect("at least one rank");
+        let speaker = keys.iter().position(|&k| k == least).expect("the least key is held") as i32;
+        let mut bytes = if self.rank == speaker {
+            local.map(|l| l.1.into_bytes()).unwrap_or_default()
+        } else {
+            Vec::new()
+        };
+        let mut len = bytes.len() as u64;
+        let root = w.process_at_rank(speaker);
+        root.broadcast_into(&mut len);
+        bytes.resize(len as usize, 0);
+        root.broadcast_into(&mut bytes[..]);
+        Some(String::from_utf8_lossy(&bytes).into_owned())
+    }
+
+    /// Make a per-rank outcome collective: if any rank failed, every rank
+    /// returns the failure of the lowest failing rank, so all stop together
+    /// with the same message and nobody waits in a collective call.
+    pub fn agree(&self, local: Result<(), String>) -> Result<(), String> {
+        let keyed = local
+            .err()
+            .map(|m| (self.rank as u64, format!("rank {}: {m}", self.rank)));
+        match self.first_message(keyed) {
+            None => Ok(()),
+            Some(m) => Err(m),
+        }
+    }
+
+    /// End the whole job after a failure on this rank alone (never a hang):
+    /// the last resort when the other ranks cannot be told.
     pub fn abort(&self, code: i32) -> ! {
         match &self.world {
             Some(w) if self.size > 1 => w.abort(code),

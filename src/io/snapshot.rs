@@ -4,6 +4,7 @@
 //! plain `h5diff`. Written to `<name>.tmp` and renamed, so a crash never
 //! leaves a half-written snapshot under the final name.
 
+use crate::domain::slabs::{id_block, id_block_owner};
 use crate::domain::Domain;
 use crate::particles::Particles;
 use crate::physics::Physics;
@@ -48,6 +49,109 @@ pub fn write_snapshot<const D: usize>(
     Ok(())
 }
 
+/// The rows one rank writes: a contiguous block of global ids, sorted.
+struct Block<const D: usize> {
+    /// First row (= first id) of the block and the total row count.
+    offset: usize,
+    n_total: usize,
+    id: Vec<u64>,
+    kind: Vec<u8>,
+    origin: Vec<i32>,
+    position: Vec<[f64; D]>,
+    velocity: Vec<[f64; D]>,
+    density: Vec<f64>,
+    pressure: Vec<f64>,
+    temperature: Vec<f64>,
+    internal_energy: Vec<f64>,
+}
+
+/// Values per particle in the snapshot exchange.
+const fn record_len<const D: usize>() -> usize {
+    7 + 2 * D
+}
+
+/// Send every owned particle's output values to the rank that writes its
+/// row: rank r writes ids `id_block(N, ranks, r)`, so each rank writes one
+/// contiguous slab of every dataset and nobody gathers all particles.
+fn redistribute<const D: usize>(domain: &Domain, p: &Particles<D>, physics: &Physics<D>) -> Result<Block<D>, String> {
+    let n_total = domain.global_sum_u64(p.n_owned as u64);
+    let ranks = domain.size as usize;
+    let mut out = vec![Vec::new(); ranks];
+    let mut local = Vec::new();
+    for i in 0..p.n_owned {
+        let writer = id_block_owner(n_total, ranks, p.id[i]);
+        let rec = if writer == domain.rank as usize {
+            &mut local
+        } else {
+            &mut out[writer]
+        };
+        rec.push(f64::from_bits(p.id[i]));
+        rec.push(p.kind[i] as u8 as f64);
+        rec.push(p.origin[i] as f64);
+        rec.extend_from_slice(p.position[i].as_slice());
+        rec.extend_from_slice(p.velocity[i].as_slice());
+        rec.push(p.density[i]);
+        // The particle's vdW pressure p_s(rho, T) - a rho^2 (wall particles: 0).
+        rec.push(if p.is_fluid(i) {
+            p.pressure[i] + physics.eos.attractive_pressure(p.density[i])
+        } else {
+            0.0
+        });
+        rec.push(p.temperature[i]);
+        rec.push(p.internal_energy[i]);
+    }
+    let mut all = domain.exchange(&out, None);
+    all.extend_from_slice(&local);
+    let len = record_len::<D>();
+    let mut records: Vec<&[f64]> = all.chunks_exact(len).collect();
+    records.sort_unstable_by_key(|r| r[0].to_bits());
+    let block = id_block(n_total, ranks, domain.rank as usize);
+    let vector = |r: &[f64]| -> [f64; D] { std::array::from_fn(|d| r[d]) };
+    let mut b = Block {
+        offset: block.start as usize,
+        n_total: n_total as usize,
+        id: Vec::with_capacity(records.len()),
+        kind: Vec::new(),
+        origin: Vec::new(),
+        position: Vec::new(),
+        velocity: Vec::new(),
+        density: Vec::new(),
+        pressure: Vec::new(),
+        temperature: Vec::new(),
+        internal_energy: Vec::new(),
+    };
+    for (k, r) in records.iter().enumerate() {
+        let id = r[0].to_bits();
+        if id != block.start + k as u64 {
+            return Err(format!(
+                "rank {}: the particle ids are not 0..{n_total} exactly once (expected id {} in row {}, found {id})",
+                domain.rank,
+                block.start + k as u64,
+                block.start + k as u64
+            ));
+        }
+        b.id.push(id);
+        b.kind.push(r[1] as u8);
+        b.origin.push(r[2] as i32);
+        b.position.push(vector(&r[3..]));
+        b.velocity.push(vector(&r[3 + D..]));
+        let f = 3 + 2 * D;
+        b.density.push(r[f]);
+        b.pressure.push(r[f + 1]);
+        b.temperature.push(r[f + 2]);
+        b.internal_energy.push(r[f + 3]);
+    }
+    let expected = (block.end - block.start) as usize;
+    if b.id.len() != expected {
+        return Err(format!(
+            "rank {}: {} rows arrived for the id block {block:?} of {expected}",
+            domain.rank,
+            b.id.len()
+        ));
+    }
+    Ok(b)
+}
+
 fn write_file<const D: usize>(
     domain: &Domain,
     path: &Path,
@@ -55,22 +159,13 @@ fn write_file<const D: usize>(
     physics: &Physics<D>,
     meta: &SnapshotMeta,
 ) -> hdf5::Result<()> {
-    let n_owned = p.n_owned;
-    // Owned particles in id order; with one slab they are ids offset..offset+n.
-    let mut order: Vec<usize> = (0..n_owned).collect();
-    order.sort_unstable_by_key(|&i| p.id[i]);
-    let offset = domain.row_offset(n_owned as u64) as usize;
-    let n_total = domain.global_sum_u64(n_owned as u64) as usize;
-    for (row, &i) in order.iter().enumerate() {
-        if p.id[i] as usize != offset + row {
-            return Err(hdf5::Error::from(format!(
-                "rank {} owns ids that are not one contiguous block (id {} at row {})",
-                domain.rank,
-                p.id[i],
-                offset + row
-            )));
-        }
-    }
+    // A failed redistribution is the same on every rank only if we agree on it.
+    let block = redistribute(domain, p, physics);
+    domain
+        .agree(block.as_ref().map(|_| ()).map_err(String::clone))
+        .map_err(hdf5::Error::from)?;
+    let b = block.map_err(hdf5::Error::from)?;
+    let (offset, n_total, n_rows) = (b.offset, b.n_total, b.id.len());
 
     let file = create_file(domain, path)?;
     let attr_f64 =
@@ -90,40 +185,34 @@ fn write_file<const D: usize>(
     file.new_attr::<VarLenUnicode>().create("units")?.write_scalar(&text)?;
 
     let group = file.create_group("particles")?;
-    let rows = offset..offset + n_owned;
+    let rows = offset..offset + n_rows;
     macro_rules! column {
-        ($name:expr, $ty:ty, $f:expr) => {{
-            let data: Vec<$ty> = order.iter().map(|&i| $f(i)).collect();
+        ($name:expr, $ty:ty, $data:expr) => {{
             let ds = group.new_dataset::<$ty>().shape([n_total]).create($name)?;
-            ds.write_slice(&data, s![rows.clone()])?;
+            ds.write_slice(&$data[..], s![rows.clone()])?;
         }};
     }
     macro_rules! vectors {
-        ($name:expr, $field:expr) => {{
-            let mut data = Array2::<f64>::zeros((n_owned, D));
-            for (row, &i) in order.iter().enumerate() {
+        ($name:expr, $data:expr) => {{
+            let mut data = Array2::<f64>::zeros((n_rows, D));
+            for (row, v) in $data.iter().enumerate() {
                 for d in 0..D {
-                    data[(row, d)] = $field[i][d];
+                    data[(row, d)] = v[d];
                 }
             }
             let ds = group.new_dataset::<f64>().shape([n_total, D]).create($name)?;
             ds.write_slice(&data, s![rows.clone(), ..])?;
         }};
     }
-    column!("id", u64, |i: usize| p.id[i]);
-    column!("kind", u8, |i: usize| p.kind[i] as u8);
-    column!("origin", i32, |i: usize| p.origin[i]);
-    vectors!("position", p.position);
-    vectors!("velocity", p.velocity);
-    column!("density", f64, |i: usize| p.density[i]);
-    // The particle's vdW pressure p_s(rho, T) - a rho^2 (wall particles: 0).
-    column!("pressure", f64, |i: usize| if p.is_fluid(i) {
-        p.pressure[i] + physics.eos.attractive_pressure(p.density[i])
-    } else {
-        0.0
-    });
-    column!("temperature", f64, |i: usize| p.temperature[i]);
-    column!("internal_energy", f64, |i: usize| p.internal_energy[i]);
+    column!("id", u64, b.id);
+    column!("kind", u8, b.kind);
+    column!("origin", i32, b.origin);
+    vectors!("position", b.position);
+    vectors!("velocity", b.velocity);
+    column!("density", f64, b.density);
+    column!("pressure", f64, b.pressure);
+    column!("temperature", f64, b.temperature);
+    column!("internal_energy", f64, b.internal_energy);
     Ok(())
 }
 

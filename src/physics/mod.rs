@@ -121,6 +121,7 @@ impl<const D: usize> Physics<D> {
     /// T = (u + a rho*) / c_v from the evolved u.
     pub fn density_pass(&self, p: &mut Particles<D>, nl: &NeighborList) {
         let need_long = self.needs_long_density();
+        let h2 = self.short.h * self.short.h;
         for i in 0..p.n_owned {
             if p.kind[i] != Kind::Fluid {
                 continue;
@@ -129,15 +130,22 @@ impl<const D: usize> Physics<D> {
             let mut rho = p.mass[i] * self.short.w0();
             for &j in nl.short(i) {
                 let j = j as usize;
-                rho += p.mass[j] * self.short.w((xi - p.position[j]).norm());
+                let r2 = (xi - p.position[j]).norm_squared();
+                if r2 < h2 {
+                    rho += p.mass[j] * self.short.w(r2.sqrt());
+                }
             }
             p.density[i] = rho;
             if need_long {
                 let long = self.long.expect("long kernel exists when rho* = rhoL");
+                let long2 = long.h * long.h;
                 let mut rho_long = p.mass[i] * long.w0();
                 for &j in nl.all(i) {
                     let j = j as usize;
-                    rho_long += p.mass[j] * long.w((xi - p.position[j]).norm());
+                    let r2 = (xi - p.position[j]).norm_squared();
+                    if r2 < long2 {
+                        rho_long += p.mass[j] * long.w(r2.sqrt());
+                    }
                 }
                 p.density_long[i] = rho_long;
             }
@@ -160,8 +168,11 @@ impl<const D: usize> Physics<D> {
                 for &j in nl.short(i) {
                     let j = j as usize;
                     let x_ij = xi - p.position[j];
-                    let grad_w = x_ij * self.short.dwdr_over_r(x_ij.norm());
-                    grad_v += Viscosity::gradient_pair(p.mass[j], &(p.velocity[j] - vi), &grad_w);
+                    let r2 = x_ij.norm_squared();
+                    if r2 < h2 {
+                        let grad_w = x_ij * self.short.dwdr_over_r(r2.sqrt());
+                        grad_v += Viscosity::gradient_pair(p.mass[j], &(p.velocity[j] - vi), &grad_w);
+                    }
                 }
                 grad_v /= rho;
                 p.stress_over_rho2[i] = visc.pressure_tensor(p_s, &grad_v) * inv_rho2;
@@ -187,6 +198,7 @@ impl<const D: usize> Physics<D> {
     /// Pass 2 (only with conduction): the heat flux Q_i / rho_i^2.
     pub fn heat_flux_pass(&self, p: &mut Particles<D>, nl: &NeighborList) {
         let Some(cond) = &self.conduction else { return };
+        let h2 = self.short.h * self.short.h;
         for i in 0..p.n_owned {
             if p.kind[i] != Kind::Fluid {
                 continue;
@@ -196,7 +208,11 @@ impl<const D: usize> Physics<D> {
             for &j in nl.short(i) {
                 let j = j as usize;
                 let x_ij = xi - p.position[j];
-                let grad_w = x_ij * self.short.dwdr_over_r(x_ij.norm());
+                let r2 = x_ij.norm_squared();
+                if r2 >= h2 {
+                    continue;
+                }
+                let grad_w = x_ij * self.short.dwdr_over_r(r2.sqrt());
                 q += Conduction::flux_pair(
                     p.mass[j],
                     p.density[i],
@@ -213,9 +229,18 @@ impl<const D: usize> Physics<D> {
 
     /// Pass 3: accelerations and du/dt of owned fluid particles from every
     /// active effect. Wall particles get none (they are fixed).
+    ///
+    /// The short part of a row is visited once for every effect (pressure,
+    /// viscous stress, beta viscosity, conduction, anti-clumping and the
+    /// attraction); the attraction alone then visits the long part.
     pub fn force_pass(&self, p: &mut Particles<D>, nl: &NeighborList) {
         let energy_mode = self.energy_mode();
         let h = self.short.h;
+        let h2 = h * h;
+        let attraction = match (&self.attraction, &self.long) {
+            (Some(a), Some(long)) => Some((a, long, long.h * long.h)),
+            _ => None,
+        };
         for i in 0..p.n_owned {
             if p.kind[i] != Kind::Fluid {
                 p.acceleration[i] = SVector::zeros();
@@ -226,43 +251,67 @@ impl<const D: usize> Physics<D> {
             let vi = p.velocity[i];
             let mut acc = SVector::<f64, D>::zeros();
             let mut du = 0.0;
-            // Short range: pressure, viscous stress, beta viscosity, conduction, anti-clumping.
             for &j in nl.short(i) {
                 let j = j as usize;
                 let x_ij = xi - p.position[j];
                 let r2 = x_ij.norm_squared();
-                let grad_w = x_ij * self.short.dwdr_over_r(r2.sqrt());
-                let v_ij = vi - p.velocity[j];
-                let pi_ij = match &self.artificial_viscosity {
-                    Some(av) => av.pair(h, &v_ij, &x_ij, r2, p.density[i], p.density[j]),
-                    None => 0.0,
-                };
-                let (a_pair, du_pair) = if self.viscosity.is_some() {
-                    pressure::tensor_pair(&p.stress_over_rho2[i], &p.stress_over_rho2[j], pi_ij, &v_ij, &grad_w)
-                } else {
-                    pressure::isotropic_pair(p.pressure_over_rho2[i], p.pressure_over_rho2[j], pi_ij, &v_ij, &grad_w)
-                };
                 let m_j = p.mass[j];
-                acc += a_pair * m_j;
-                if energy_mode {
-                    du += du_pair * m_j;
-                    if self.conduction.is_some() {
-                        du += m_j
-                            * Conduction::heating_pair(&p.heat_flux_over_rho2[i], &p.heat_flux_over_rho2[j], &grad_w);
+                let v_ij = vi - p.velocity[j];
+                let r = r2.sqrt();
+                if r2 < h2 {
+                    let grad_w = x_ij * self.short.dwdr_over_r(r);
+                    let pi_ij = match &self.artificial_viscosity {
+                        Some(av) => av.pair(h, &v_ij, &x_ij, r2, p.density[i], p.density[j]),
+                        None => 0.0,
+                    };
+                    let (a_pair, du_pair) = if self.viscosity.is_some() {
+                        pressure::tensor_pair(&p.stress_over_rho2[i], &p.stress_over_rho2[j], pi_ij, &v_ij, &grad_w)
+                    } else {
+                        pressure::isotropic_pair(
+                            p.pressure_over_rho2[i],
+                            p.pressure_over_rho2[j],
+                            pi_ij,
+                            &v_ij,
+                            &grad_w,
+                        )
+                    };
+                    acc += a_pair * m_j;
+                    if energy_mode {
+                        du += du_pair * m_j;
+                        if self.conduction.is_some() {
+                            du += m_j
+                                * Conduction::heating_pair(
+                                    &p.heat_flux_over_rho2[i],
+                                    &p.heat_flux_over_rho2[j],
+                                    &grad_w,
+                                );
+                        }
+                    }
+                    if let Some(ac) = &self.anti_clumping {
+                        acc += ac.core.force(&x_ij, r2) / p.mass[i];
                     }
                 }
-                if let Some(ac) = &self.anti_clumping {
-                    acc += ac.core.force(&x_ij, r2) / p.mass[i];
+                if let Some((attr, long, long2)) = attraction {
+                    if r2 < long2 {
+                        let (a_pair, du_pair) = attr.pair(&v_ij, &(x_ij * long.dwdr_over_r(r)));
+                        acc += a_pair * m_j;
+                        if energy_mode {
+                            du += du_pair * m_j;
+                        }
+                    }
                 }
             }
-            // Long range: the attraction over every neighbour inside H.
-            if let (Some(attr), Some(long)) = (&self.attraction, &self.long) {
-                for &j in nl.all(i) {
+            // Long range: the attraction over the rest of the row.
+            if let Some((attr, long, long2)) = attraction {
+                for &j in nl.long_only(i) {
                     let j = j as usize;
                     let x_ij = xi - p.position[j];
-                    let grad_w = x_ij * long.dwdr_over_r(x_ij.norm());
-                    let v_ij = vi - p.velocity[j];
-                    let (a_pair, du_pair) = attr.pair(&v_ij, &grad_w);
+                    let r2 = x_ij.norm_squared();
+                    if r2 >= long2 {
+                        continue;
+                    }
+                    let grad_w = x_ij * long.dwdr_over_r(r2.sqrt());
+                    let (a_pair, du_pair) = attr.pair(&(vi - p.velocity[j]), &grad_w);
                     let m_j = p.mass[j];
                     acc += a_pair * m_j;
                     if energy_mode {

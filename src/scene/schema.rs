@@ -65,6 +65,8 @@ pub struct Scene {
     #[serde(default)]
     pub material: Material,
     pub domain: Option<DomainBox>,
+    #[serde(default)]
+    pub decomposition: Decomposition,
     pub relax: Option<Relax>,
     #[serde(rename = "drop", default)]
     pub drops: Vec<Drop>,
@@ -200,6 +202,64 @@ impl Default for Material {
 impl Material {
     pub fn h_long(&self) -> f64 {
         self.h_long.unwrap_or(2.0 * self.h)
+    }
+}
+
+/// The axis the domain is cut along.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+}
+
+fn default_rebalance_every() -> u64 {
+    100
+}
+fn default_skin() -> f64 {
+    0.4
+}
+
+/// How the particles are shared among ranks and how often lists are rebuilt.
+/// None of it changes the results (the determinism contract), only the speed.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Decomposition {
+    /// Slabs are cut across this axis (default "x").
+    #[serde(default = "default_split_axis")]
+    pub split_axis: Axis,
+    /// Move the slab faces every this many steps to even out the work
+    /// (neighbour pairs per rank); 0 never moves them after the start.
+    #[serde(default = "default_rebalance_every")]
+    pub rebalance_every: u64,
+    /// Neighbour-list skin: lists hold pairs within cutoff + skin and are
+    /// rebuilt when a particle has moved skin/2 (0: rebuilt every step).
+    #[serde(default = "default_skin")]
+    pub skin: f64,
+}
+
+fn default_split_axis() -> Axis {
+    Axis::X
+}
+
+impl Default for Decomposition {
+    fn default() -> Self {
+        Self {
+            split_axis: default_split_axis(),
+            rebalance_every: default_rebalance_every(),
+            skin: default_skin(),
+        }
     }
 }
 

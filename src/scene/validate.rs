@@ -258,6 +258,25 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
             non_negative("gravity.g", gv)?;
         }
     }
+    let dec = &scene.decomposition;
+    if dec.split_axis.index() >= d {
+        return Err(err(
+            "decomposition.split_axis",
+            format!("{:?} is not an axis of a {d}D scene", dec.split_axis).to_lowercase(),
+            if d == 2 {
+                "\"x\" or \"y\""
+            } else {
+                "\"x\", \"y\" or \"z\""
+            },
+        ));
+    }
+    if !(dec.skin >= 0.0 && dec.skin <= m.h) {
+        return Err(err(
+            "decomposition.skin",
+            format!("{} is outside [0, material.h = {}]", dec.skin, m.h),
+            "a skin between 0 (rebuild every step) and h; about 0.1-0.2 h is fastest",
+        ));
+    }
     if let Some(dom) = &scene.domain {
         vector("domain.min", &dom.min, d)?;
         vector("domain.max", &dom.max, d)?;

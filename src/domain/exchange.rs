@@ -1,0 +1,313 @@
+//! Migration and halo exchange over slabs.
+//!
+//! Records are flat `f64` runs (ids and small integers travel as exact bit
+//! patterns), so one all-to-all-v moves a whole exchange. Ghosts are
+//! appended in source-rank order; the physics does not care, because the
+//! neighbour order is canonical (`neighbors.rs`).
+//!
+//! The halo plan (which owned particle goes to which rank) is made when the
+//! neighbour list is rebuilt and reused until the next rebuild: every later
+//! exchange of the step (positions, pass-1 fields, heat flux) sends the same
+//! particles in the same order, so the receiver knows where each value goes.
+
+use super::slabs::Slabs;
+use super::Domain;
+use crate::particles::{Kind, Particles};
+use nalgebra::SVector;
+
+/// The slabs and the current halo plan of this rank.
+#[derive(Clone, Debug)]
+pub struct Decomposition {
+    pub slabs: Slabs,
+    /// Ghost width: the largest cutoff plus the neighbour-list skin.
+    pub halo_width: f64,
+    /// Owned indices sent to each rank as ghosts (empty for this rank).
+    send: Vec<Vec<u32>>,
+    /// Ghosts received from each rank, in rank order.
+    recv_counts: Vec<usize>,
+}
+
+fn kind_code(k: Kind) -> f64 {
+    k as u8 as f64
+}
+
+fn kind_of(code: f64) -> Kind {
+    if code == 0.0 {
+        Kind::Fluid
+    } else {
+        Kind::Wall
+    }
+}
+
+/// Length of an owned particle's migration record.
+const fn owned_record<const D: usize>() -> usize {
+    6 + 3 * D
+}
+
+/// Length of a ghost record made at a rebuild.
+const fn ghost_record<const D: usize>() -> usize {
+    3 + 2 * D
+}
+
+fn push_vector<const D: usize>(out: &mut Vec<f64>, v: &SVector<f64, D>) {
+    out.extend_from_slice(v.as_slice());
+}
+
+fn read_vector<const D: usize>(rec: &[f64]) -> SVector<f64, D> {
+    SVector::<f64, D>::from_column_slice(&rec[..D])
+}
+
+/// Everything an owned particle carries to its new rank: the evolving state
+/// and the last acceleration and du/dt (the next kick needs them).
+pub fn pack_owned<const D: usize>(p: &Particles<D>, i: usize, out: &mut Vec<f64>) {
+    out.push(f64::from_bits(p.id[i]));
+    out.push(kind_code(p.kind[i]));
+    out.push(p.origin[i] as f64);
+    out.push(p.mass[i]);
+    push_vector(out, &p.position[i]);
+    push_vector(out, &p.velocity[i]);
+    out.push(p.internal_energy[i]);
+    push_vector(out, &p.acceleration[i]);
+    out.push(p.energy_rate[i]);
+}
+
+/// Append a migrated particle as owned (ghosts must have been dropped).
+pub fn unpack_owned<const D: usize>(rec: &[f64], p: &mut Particles<D>) {
+    let x = 4;
+    let v = x + D;
+    let u = v + D;
+    let a = u + 1;
+    p.push(
+        rec[0].to_bits(),
+        kind_of(rec[1]),
+        rec[2] as i32,
+        rec[3],
+        read_vector(&rec[x..]),
+        read_vector(&rec[v..]),
+        rec[u],
+    );
+    let i = p.n_owned - 1;
+    p.acceleration[i] = read_vector(&rec[a..]);
+    p.energy_rate[i] = rec[a + D];
+}
+
+impl Decomposition {
+    pub fn new(slabs: Slabs, halo_width: f64) -> Self {
+        let ranks = slabs.ranks();
+        Self {
+            slabs,
+            halo_width,
+            send: vec![Vec::new(); ranks],
+            recv_counts: vec![0; ranks],
+        }
+    }
+
+    /// Ghosts this rank holds.
+    pub fn ghost_count(&self) -> usize {
+        self.recv_counts.iter().sum()
+    }
+
+    /// Ghost copies this rank sends per exchange.
+    pub fn sent_count(&self) -> usize {
+        self.send.iter().map(Vec::len).sum()
+    }
+
+    /// Drop the ghosts, keep only the owned particles of this rank's slab and
+    /// send the others to their owners. Every rank must call this.
+    pub fn migrate<const D: usize>(&mut self, domain: &Domain, p: &mut Particles<D>) {
+        p.drop_ghosts();
+        self.recv_counts.iter_mut().for_each(|c| *c = 0);
+        self.send.iter_mut().for_each(Vec::clear);
+        if domain.size == 1 {
+            return;
+        }
+        let me = domain.rank as usize;
+        let axis = self.slabs.axis;
+        let mut out = vec![Vec::new(); self.slabs.ranks()];
+        let keep: Vec<bool> = (0..p.n_owned)
+            .map(|i| {
+                let owner = self.slabs.owner(p.position[i][axis]);
+                if owner != me {
+                    pack_owned(p, i, &mut out[owner]);
+                }
+                owner == me
+            })
+            .collect();
+        p.retain_owned(&keep);
+        let arrived = domain.exchange(&out, None);
+        for rec in arrived.chunks_exact(owned_record::<D>()) {
+            unpack_owned(rec, p);
+        }
+        p.fit_derived();
+    }
+
+    /// Make the halo plan and receive the ghosts: every owned particle goes
+    /// to each rank whose slab, widened by the halo width, contains it.
+    /// Every rank must call this.
+    pub fn build_halo<const D: usize>(&mut self, domain: &Domain, p: &mut Particles<D>) {
+        p.drop_ghosts();
+        let ranks = self.slabs.ranks();
+        self.send = vec![Vec::new(); ranks];
+        self.recv_counts = vec![0; ranks];
+        if domain.size == 1 {
+            p.fit_derived();
+            return;
+        }
+        let me = domain.rank as usize;
+        let axis = self.slabs.axis;
+        for i in 0..p.n_owned {
+            for r in self.slabs.ranks_within(p.position[i][axis], self.halo_width) {
+                if r != me {
+                    self.send[r].push(i as u32);
+                }
+            }
+        }
+        let out: Vec<Vec<f64>> = self
+            .send
+            .iter()
+            .map(|list| {
+                let mut rec = Vec::with_capacity(list.len() * ghost_record::<D>());
+                for &i in list {
+                    let i = i as usize;
+                    rec.push(f64::from_bits(p.id[i]));
+                    rec.push(kind_code(p.kind[i]));
+                    rec.push(p.mass[i]);
+                    push_vector(&mut rec, &p.position[i]);
+                    push_vector(&mut rec, &p.velocity[i]);
+                }
+                rec
+            })
+            .collect();
+        let (arrived, counts) = domain.exchange_with_counts(&out, None);
+        let len = ghost_record::<D>();
+        self.recv_counts = counts.iter().map(|c| c / len).collect();
+        for rec in arrived.chunks_exact(len) {
+            p.push_ghost(
+                rec[0].to_bits(),
+                kind_of(rec[1]),
+                rec[2],
+                read_vector(&rec[3..]),
+                read_vector(&rec[3 + D..]),
+            );
+        }
+        p.fit_derived();
+    }
+
+    /// Send `width` values per ghost, produced by `pack` from the owned
+    /// particle, and hand each ghost's values to `unpack` (ghost index, values).
+    fn exchange_fields<const D: usize>(
+        &self,
+        domain: &Domain,
+        p: &mut Particles<D>,
+        width: usize,
+        pack: impl Fn(&Particles<D>, usize, &mut Vec<f64>),
+        mut unpack: impl FnMut(&mut Particles<D>, usize, &[f64]),
+    ) {
+        if domain.size == 1 {
+            return;
+        }
+        let out: Vec<Vec<f64>> = self
+            .send
+            .iter()
+            .map(|list| {
+                let mut rec = Vec::with_capacity(list.len() * width);
+                for &i in list {
+                    pack(p, i as usize, &mut rec);
+                }
+                rec
+            })
+            .collect();
+        let expected: Vec<usize> = self.recv_counts.iter().map(|c| c * width).collect();
+        let arrived = domain.exchange(&out, Some(&expected));
+        let first = p.n_owned;
+        for (k, rec) in arrived.chunks_exact(width).enumerate() {
+            unpack(p, first + k, rec);
+        }
+    }
+
+    /// Between rebuilds: the ghosts' new positions and (predicted) velocities.
+    pub fn update_halo<const D: usize>(&self, domain: &Domain, p: &mut Particles<D>) {
+        self.exchange_fields(
+            domain,
+            p,
+            2 * D,
+            |p, i, out| {
+                push_vector(out, &p.position[i]);
+                push_vector(out, &p.velocity[i]);
+            },
+            |p, g, rec| {
+                p.position[g] = read_vector(rec);
+                p.velocity[g] = read_vector(&rec[D..]);
+            },
+        );
+    }
+
+    /// After pass 1: the fields that neighbours read in passes 2 and 3
+    /// (density, temperature, p/rho^2 and, with viscosity, the stress tensor).
+    pub fn exchange_pass1_fields<const D: usize>(&self, domain: &Domain, p: &mut Particles<D>) {
+        let tensor = p.fields.stress_tensor;
+        let width = 3 + if tensor { D * D } else { 0 };
+        self.exchange_fields(
+            domain,
+            p,
+            width,
+            |p, i, out| {
+                out.push(p.density[i]);
+                out.push(p.temperature[i]);
+                out.push(p.pressure_over_rho2[i]);
+                if tensor {
+                    out.extend_from_slice(p.stress_over_rho2[i].as_slice());
+                }
+            },
+            |p, g, rec| {
+                p.density[g] = rec[0];
+                p.temperature[g] = rec[1];
+                p.pressure_over_rho2[g] = rec[2];
+                if tensor {
+                    p.stress_over_rho2[g].as_mut_slice().copy_from_slice(&rec[3..3 + D * D]);
+                }
+            },
+        );
+    }
+
+    /// After pass 2: the heat flux Q/rho^2 (only with conduction).
+    pub fn exchange_heat_flux<const D: usize>(&self, domain: &Domain, p: &mut Particles<D>) {
+        if !p.fields.heat_flux {
+            return;
+        }
+        self.exchange_fields(
+            domain,
+            p,
+            D,
+            |p, i, out| push_vector(out, &p.heat_flux_over_rho2[i]),
+            |p, g, rec| p.heat_flux_over_rho2[g] = read_vector(rec),
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn owned_record_round_trips_bit_for_bit() {
+        let mut p = Particles::<3>::default();
+        let x = SVector::<f64, 3>::new(0.1, -2.0, 1e-300);
+        let v = SVector::<f64, 3>::new(-0.0, 3.5, f64::MIN_POSITIVE);
+        p.push(u64::MAX - 3, Kind::Wall, -1, 1.25, x, v, 0.7);
+        p.acceleration[0] = SVector::<f64, 3>::new(1.0, 2.0, 3.0);
+        p.energy_rate[0] = -4.0;
+        let mut rec = Vec::new();
+        pack_owned(&p, 0, &mut rec);
+        assert_eq!(rec.len(), owned_record::<3>());
+        let mut q = Particles::<3>::default();
+        unpack_owned(&rec, &mut q);
+        assert_eq!(q.id[0], u64::MAX - 3);
+        assert_eq!(q.kind[0], Kind::Wall);
+        assert_eq!(q.origin[0], -1);
+        assert_eq!(q.position[0], x);
+        assert_eq!(q.velocity[0][0].to_bits(), (-0.0f64).to_bits());
+        assert_eq!(q.acceleration[0], p.acceleration[0]);
+        assert_eq!(q.energy_rate[0], -4.0);
+    }
+}
