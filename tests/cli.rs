@@ -1,7 +1,7 @@
 //! Command-line tests of the release binary: bad input gets one clear line and
 //! exit 2 with no output written; a state that goes bad stops with exit 3 and
-//! keeps the last good snapshot; the formation scene ends round; one rank and
-//! two ranks write identical files.
+//! keeps the last good snapshot; the formation scene ends round. (One rank
+//! against several: tests/parallel.rs.)
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -292,57 +292,6 @@ fn formation_ends_round() {
     let x0 = first.dataset("particles/position").unwrap().read_2d::<f64>().unwrap();
     let p0: Vec<[f64; 2]> = (0..x0.nrows()).map(|k| [x0[(k, 0)], x0[(k, 1)]]).collect();
     assert!((dropmpi::diagnostics::fourfold_mode(&p0) - 0.43).abs() < 0.01);
-}
-
-/// One slab today: ranks beyond the first are empty but take part in every
-/// collective call; the files must still be identical to a serial run.
-#[test]
-fn two_ranks_write_the_same_files_as_one() {
-    let dir = scratch("ranks");
-    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/input/coalescence.toml");
-    let mut outputs = Vec::new();
-    for ranks in ["1", "2"] {
-        let out = dir.join(format!("n{ranks}"));
-        let result = Command::new("mpirun")
-            .args([
-                "-n",
-                ranks,
-                BIN,
-                scene,
-                "--set",
-                "run.steps=100",
-                "--set",
-                "relax.steps=50",
-                "--output",
-                out.to_str().unwrap(),
-            ])
-            .env("RUST_LOG", "warn")
-            .output()
-            .expect("mpirun (MPICH) must be installed: scripts/setup.sh");
-        assert_eq!(
-            result.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&result.stderr)
-        );
-        outputs.push(out);
-    }
-    for file in ["snapshots/snap_00000000.h5", "snapshots/snap_00000100.h5"] {
-        let diff = Command::new("h5diff")
-            .arg(outputs[0].join(file))
-            .arg(outputs[1].join(file))
-            .output()
-            .expect("h5diff (hdf5-tools)");
-        assert_eq!(
-            diff.status.code(),
-            Some(0),
-            "h5diff {file}: {}",
-            String::from_utf8_lossy(&diff.stdout)
-        );
-    }
-    let a = std::fs::read(outputs[0].join("diagnostics.csv")).unwrap();
-    let b = std::fs::read(outputs[1].join("diagnostics.csv")).unwrap();
-    assert_eq!(a, b, "diagnostics.csv differs");
 }
 
 /// The 3D path end to end: a small ball on a 3D wall, a few steps, N x 3 rows.

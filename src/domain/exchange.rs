@@ -91,6 +91,21 @@ pub fn unpack_owned<const D: usize>(rec: &[f64], p: &mut Particles<D>) {
     p.energy_rate[i] = rec[a + D];
 }
 
+/// The halo plan of rank `me`: for every rank, the owned particles (indices
+/// into `coordinates`, the positions along the split axis) it needs as
+/// ghosts, in index order. Pure, so it is tested without MPI.
+pub fn halo_plan(slabs: &Slabs, me: usize, width: f64, coordinates: &[f64]) -> Vec<Vec<u32>> {
+    let mut send = vec![Vec::new(); slabs.ranks()];
+    for (i, &x) in coordinates.iter().enumerate() {
+        for r in slabs.ranks_within(x, width) {
+            if r != me {
+                send[r].push(i as u32);
+            }
+        }
+    }
+    send
+}
+
 impl Decomposition {
     pub fn new(slabs: Slabs, halo_width: f64) -> Self {
         let ranks = slabs.ranks();
@@ -153,15 +168,9 @@ impl Decomposition {
             p.fit_derived();
             return;
         }
-        let me = domain.rank as usize;
         let axis = self.slabs.axis;
-        for i in 0..p.n_owned {
-            for r in self.slabs.ranks_within(p.position[i][axis], self.halo_width) {
-                if r != me {
-                    self.send[r].push(i as u32);
-                }
-            }
-        }
+        let coordinates: Vec<f64> = p.position[..p.n_owned].iter().map(|x| x[axis]).collect();
+        self.send = halo_plan(&self.slabs, domain.rank as usize, self.halo_width, &coordinates);
         let out: Vec<Vec<f64>> = self
             .send
             .iter()
@@ -288,6 +297,33 @@ impl Decomposition {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn halo_plan_sends_particles_near_faces_to_their_neighbours() {
+        // Rank 1 owns [0, 10); halo width 3.
+        let slabs = Slabs::from_inner_faces(0, &[0.0, 10.0]);
+        let x = [0.5, 2.9, 3.0, 5.0, 7.0, 7.1, 9.99];
+        let plan = halo_plan(&slabs, 1, 3.0, &x);
+        assert_eq!(plan[0], vec![0, 1]); // within 3 of the face at 0 (x < 3)
+        assert!(plan[1].is_empty()); // never to itself
+        assert_eq!(plan[2], vec![4, 5, 6]); // x >= 10 - 3
+    }
+
+    #[test]
+    fn halo_plan_reaches_past_slabs_thinner_than_the_halo() {
+        // Ranks 1 and 2 are 1 wide, rank 3 is empty (zero width at 2), rank 4
+        // starts at 2; halo width 2.5. A particle of rank 0 goes to every rank
+        // whose slab starts less than 2.5 above it.
+        let slabs = Slabs::from_inner_faces(0, &[0.0, 1.0, 2.0, 2.0]);
+        let plan = halo_plan(&slabs, 0, 2.5, &[-0.4, -1.0, -3.0]);
+        assert_eq!(plan[1], vec![0, 1]);
+        assert_eq!(plan[2], vec![0, 1]);
+        assert_eq!(plan[3], vec![0]);
+        assert_eq!(plan[4], vec![0]);
+        // An empty rank sends nothing and needs no special case.
+        let from_empty = halo_plan(&slabs, 3, 2.5, &[]);
+        assert!(from_empty.iter().all(Vec::is_empty));
+    }
 
     #[test]
     fn owned_record_round_trips_bit_for_bit() {

@@ -165,7 +165,7 @@ fn write_file<const D: usize>(
         .agree(block.as_ref().map(|_| ()).map_err(String::clone))
         .map_err(hdf5::Error::from)?;
     let b = block.map_err(hdf5::Error::from)?;
-    let (offset, n_total, n_rows) = (b.offset, b.n_total, b.id.len());
+    let (offset, n_total) = (b.offset, b.n_total);
 
     let file = create_file(domain, path)?;
     let attr_f64 =
@@ -185,23 +185,18 @@ fn write_file<const D: usize>(
     file.new_attr::<VarLenUnicode>().create("units")?.write_scalar(&text)?;
 
     let group = file.create_group("particles")?;
-    let rows = offset..offset + n_rows;
+    let collective = domain.communicator().is_some();
     macro_rules! column {
         ($name:expr, $ty:ty, $data:expr) => {{
             let ds = group.new_dataset::<$ty>().shape([n_total]).create($name)?;
-            ds.write_slice(&$data[..], s![rows.clone()])?;
+            write_rows(&ds, offset, &$data[..], 1, collective)?;
         }};
     }
     macro_rules! vectors {
         ($name:expr, $data:expr) => {{
-            let mut data = Array2::<f64>::zeros((n_rows, D));
-            for (row, v) in $data.iter().enumerate() {
-                for d in 0..D {
-                    data[(row, d)] = v[d];
-                }
-            }
+            let flat: Vec<f64> = $data.iter().flat_map(|v| v.iter().copied()).collect();
             let ds = group.new_dataset::<f64>().shape([n_total, D]).create($name)?;
-            ds.write_slice(&data, s![rows.clone(), ..])?;
+            write_rows(&ds, offset, &flat, D, collective)?;
         }};
     }
     column!("id", u64, b.id);
@@ -213,6 +208,77 @@ fn write_file<const D: usize>(
     column!("pressure", f64, b.pressure);
     column!("temperature", f64, b.temperature);
     column!("internal_energy", f64, b.internal_energy);
+    Ok(())
+}
+
+/// Write this rank's rows `offset..offset + data.len() / width` of a dataset
+/// of `width` columns (1: a column). With MPI the transfer is collective
+/// (every rank calls it, a rank without rows selects nothing), so MPI-IO
+/// can aggregate the ranks' pieces into large writes.
+fn write_rows<T: hdf5::H5Type>(
+    ds: &hdf5::Dataset,
+    offset: usize,
+    data: &[T],
+    width: usize,
+    collective: bool,
+) -> hdf5::Result<()> {
+    use hdf5::{Dataspace, Datatype, Selection};
+    use hdf5_sys::h5d::H5Dwrite;
+    use hdf5_sys::h5p::{H5FD_mpio_xfer_t, H5Pclose, H5Pcreate, H5Pset_dxpl_mpio, H5P_CLS_DATASET_XFER};
+    use hdf5_sys::h5s::H5Sselect_none;
+    let rows = data.len() / width;
+    let full = ds.space()?;
+    let (file_space, memory_space) = if rows == 0 {
+        let memory = Dataspace::try_new(1)?;
+        // SAFETY: both ids belong to dataspaces alive in this scope.
+        if unsafe { H5Sselect_none(full.id()) < 0 || H5Sselect_none(memory.id()) < 0 } {
+            return Err(hdf5::Error::from("cannot select no rows"));
+        }
+        (full, memory)
+    } else if width == 1 {
+        (full.select(offset..offset + rows)?, Dataspace::try_new(rows)?)
+    } else {
+        (
+            full.select(Selection::try_from(s![offset..offset + rows, ..])?)?,
+            Dataspace::try_new((rows, width))?,
+        )
+    };
+    let memory_type = Datatype::from_type::<T>()?;
+    // One element even without rows, so the pointer is valid.
+    let buffer: *const T = if rows == 0 {
+        std::ptr::NonNull::dangling().as_ptr()
+    } else {
+        data.as_ptr()
+    };
+    // SAFETY: the ids come from live hdf5 objects; the buffer holds
+    // rows x width elements of T, matching the memory space (or none is read).
+    let status = unsafe {
+        let transfer = H5Pcreate(*H5P_CLS_DATASET_XFER);
+        if transfer < 0 {
+            return Err(hdf5::Error::from("cannot create a transfer property list"));
+        }
+        if collective && H5Pset_dxpl_mpio(transfer, H5FD_mpio_xfer_t::H5FD_MPIO_COLLECTIVE) < 0 {
+            H5Pclose(transfer);
+            return Err(hdf5::Error::from("cannot request a collective MPI-IO transfer"));
+        }
+        let status = H5Dwrite(
+            ds.id(),
+            memory_type.id(),
+            memory_space.id(),
+            file_space.id(),
+            transfer,
+            buffer.cast(),
+        );
+        H5Pclose(transfer);
+        status
+    };
+    if status < 0 {
+        return Err(hdf5::Error::from(format!(
+            "writing rows {offset}..{} of {} failed",
+            offset + rows,
+            ds.name()
+        )));
+    }
     Ok(())
 }
 

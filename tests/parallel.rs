@@ -1,0 +1,208 @@
+//! The determinism contract (architecture.md): the files of `mpirun -n 1` and
+//! `mpirun -n k` are identical bit for bit, k = 2, 3, 4 (oversubscribed on a
+//! 2-core machine, which is slow but correct). Snapshots are compared with
+//! plain `h5diff` (global-id rows), diagnostics.csv byte for byte.
+//!
+//! Each case is a few hundred steps of a shipped scene, shortened by `--set`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_dropmpi");
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dropmpi-parallel-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn scene(name: &str) -> String {
+    format!("{}/input/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Run the scene on `ranks` ranks into `out`; the run must end normally
+/// within the timeout (a hang fails the test).
+fn run_on(ranks: usize, scene: &str, sets: &[&str], out: &Path) {
+    let mut args: Vec<String> = vec![
+        "300".into(),
+        "mpirun".into(),
+        "-n".into(),
+        ranks.to_string(),
+        BIN.into(),
+        scene.into(),
+    ];
+    for s in sets {
+        args.push("--set".into());
+        args.push(s.to_string());
+    }
+    args.push("--output".into());
+    args.push(out.display().to_string());
+    let result = Command::new("timeout")
+        .args(&args)
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("timeout and mpirun (MPICH: scripts/setup.sh)");
+    assert_eq!(
+        result.status.code(),
+        Some(0),
+        "{ranks} rank(s): {}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+}
+
+fn snapshot_names(out: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(out.join("snapshots"))
+        .expect("snapshots directory")
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// Every file of `b` is bit for bit the file of `a`: the same snapshots,
+/// each without an `h5diff` difference, and the same diagnostics bytes.
+fn assert_identical(a: &Path, b: &Path, label: &str) {
+    let names = snapshot_names(a);
+    assert!(names.len() >= 2, "{label}: only {names:?} written");
+    assert_eq!(names, snapshot_names(b), "{label}: snapshot lists differ");
+    for name in &names {
+        let diff = Command::new("h5diff")
+            .arg(a.join("snapshots").join(name))
+            .arg(b.join("snapshots").join(name))
+            .output()
+            .expect("h5diff (hdf5-tools)");
+        assert_eq!(
+            diff.status.code(),
+            Some(0),
+            "{label}: h5diff {name}: {}",
+            String::from_utf8_lossy(&diff.stdout)
+        );
+    }
+    let csv_a = std::fs::read(a.join("diagnostics.csv")).unwrap();
+    let csv_b = std::fs::read(b.join("diagnostics.csv")).unwrap();
+    assert!(csv_a.len() > 200, "{label}: diagnostics.csv is nearly empty");
+    assert!(csv_a == csv_b, "{label}: diagnostics.csv differs");
+}
+
+/// Run on 1 rank and on each of `ranks`, and compare every output.
+fn check_contract(name: &str, scene_file: &str, sets: &[&str], ranks: &[usize]) -> PathBuf {
+    let dir = scratch(name);
+    let serial = dir.join("n1");
+    run_on(1, &scene(scene_file), sets, &serial);
+    for &k in ranks {
+        let out = dir.join(format!("n{k}"));
+        run_on(k, &scene(scene_file), sets, &out);
+        assert_identical(&serial, &out, &format!("{name}, 1 vs {k} ranks"));
+    }
+    serial
+}
+
+#[test]
+fn formation_is_identical_on_1_to_4_ranks() {
+    check_contract(
+        "formation",
+        "formation.toml",
+        &[
+            "run.steps=300",
+            "output.snapshot_every=100",
+            "decomposition.rebalance_every=50",
+        ],
+        &[2, 3, 4],
+    );
+}
+
+/// Energy mode with heat conduction: the heat flux Q is a third exchange.
+#[test]
+fn coalescence_is_identical_on_1_to_4_ranks() {
+    check_contract(
+        "coalescence",
+        "coalescence.toml",
+        &[
+            "run.steps=200",
+            "relax.steps=100",
+            "output.snapshot_every=100",
+            "decomposition.rebalance_every=50",
+        ],
+        &[2, 3, 4],
+    );
+}
+
+/// The 2D impact scene (wall, gravity, viscosity, units), for its first
+/// 0.3 ms (about 300 steps): the drop starts on the wall, so the wall acts.
+#[test]
+fn impact_2d_is_identical_on_1_to_4_ranks() {
+    check_contract(
+        "impact2d",
+        "impact.toml",
+        &["units.end=\"0.3 ms\"", "relax.steps=300", "output.snapshot_every=100"],
+        &[2, 3, 4],
+    );
+}
+
+/// A small 3D impact: slabs across x with a 3D wall.
+#[test]
+fn small_3d_impact_is_identical_on_1_to_4_ranks() {
+    check_contract(
+        "impact3d",
+        "impact3d.toml",
+        &[
+            "drop.0.diameter=10.0",
+            "relax.steps=50",
+            "wall.x=[-10.0,10.0]",
+            "wall.z=[-10.0,10.0]",
+            "run.end_time=1.0",
+            "output.snapshot_every=20",
+            "decomposition.rebalance_every=20",
+        ],
+        &[2, 3, 4],
+    );
+}
+
+/// Faces that move often while a fast drop crosses every slab: the results
+/// still do not depend on the rank count, and migration keeps every particle
+/// exactly once (the id column of the last snapshot is 0..N, each once).
+#[test]
+fn rebalancing_with_a_drop_crossing_every_slab_keeps_the_contract() {
+    let serial = check_contract(
+        "rebalance",
+        "formation.toml",
+        &[
+            "run.steps=240",
+            "drop.0.velocity=[3.0,0.0]",
+            "decomposition.rebalance_every=10",
+            "output.snapshot_every=80",
+        ],
+        &[2, 3, 4],
+    );
+    let last = snapshot_names(&serial).pop().unwrap();
+    for ranks in ["n2", "n3", "n4"] {
+        let path = serial.parent().unwrap().join(ranks).join("snapshots").join(&last);
+        let file = hdf5::File::open(&path).unwrap();
+        let ids = file.dataset("particles/id").unwrap().read_raw::<u64>().unwrap();
+        let expected: Vec<u64> = (0..400).collect();
+        assert_eq!(ids, expected, "{ranks}: the id column");
+        let x = file.dataset("particles/position").unwrap().read_2d::<f64>().unwrap();
+        let mean_x = x.column(0).sum() / 400.0;
+        // 240 steps of dt 0.01 at speed 3: the block moved about 7 units,
+        // across the faces that started at its middle.
+        assert!(mean_x > 5.0, "{ranks}: the drop moved to x = {mean_x}");
+    }
+}
+
+/// Without a skin the list is rebuilt and the particles migrate every step;
+/// the contract holds there too.
+#[test]
+fn rebuild_every_step_keeps_the_contract() {
+    check_contract(
+        "noskin",
+        "formation.toml",
+        &[
+            "run.steps=100",
+            "drop.0.velocity=[2.0,1.0]",
+            "decomposition.skin=0.0",
+            "output.snapshot_every=50",
+        ],
+        &[3],
+    );
+}
