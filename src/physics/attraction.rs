@@ -18,7 +18,16 @@ pub struct Attraction {
 impl Attraction {
     pub const NAME: &'static str = "attraction";
 
-    /// (acceleration per unit m_j, du/dt per unit m_j) of the pair.
+    /// (acceleration, du/dt) of particle i from the sums over its neighbours
+    /// S = sum_j m_j grad_i W_ij(H) and w = sum_j m_j v_ij . grad_i W_ij(H):
+    /// the force pass sums first and scales once.
+    #[inline]
+    pub fn sums<const D: usize>(&self, grad_sum: &SVector<f64, D>, work_sum: f64) -> (SVector<f64, D>, f64) {
+        (grad_sum * (2.0 * self.a), -self.a * work_sum)
+    }
+
+    /// (acceleration per unit m_j, du/dt per unit m_j) of one pair (tests,
+    /// and the definition the sums above factor).
     #[inline]
     pub fn pair<const D: usize>(
         &self,

@@ -127,12 +127,23 @@ impl<const D: usize> Physics<D> {
                 continue;
             }
             let xi = p.position[i];
+            let vi = p.velocity[i];
             let mut rho = p.mass[i] * self.short.w0();
+            // The velocity gradient (viscosity only) shares the loop; it is
+            // divided by rho_i once rho_i is known.
+            let mut grad_v = SMatrix::<f64, D, D>::zeros();
+            let with_gradient = self.viscosity.is_some();
             for &j in nl.short(i) {
                 let j = j as usize;
-                let r2 = (xi - p.position[j]).norm_squared();
+                let x_ij = xi - p.position[j];
+                let r2 = x_ij.norm_squared();
                 if r2 < h2 {
-                    rho += p.mass[j] * self.short.w(r2.sqrt());
+                    let r = r2.sqrt();
+                    rho += p.mass[j] * self.short.w(r);
+                    if with_gradient {
+                        let grad_w = x_ij * self.short.dwdr_over_r(r);
+                        grad_v += Viscosity::gradient_pair(p.mass[j], &(p.velocity[j] - vi), &grad_w);
+                    }
                 }
             }
             p.density[i] = rho;
@@ -163,17 +174,6 @@ impl<const D: usize> Physics<D> {
             let inv_rho2 = 1.0 / (rho * rho);
             p.pressure_over_rho2[i] = p_s * inv_rho2;
             if let Some(visc) = &self.viscosity {
-                let vi = p.velocity[i];
-                let mut grad_v = SMatrix::<f64, D, D>::zeros();
-                for &j in nl.short(i) {
-                    let j = j as usize;
-                    let x_ij = xi - p.position[j];
-                    let r2 = x_ij.norm_squared();
-                    if r2 < h2 {
-                        let grad_w = x_ij * self.short.dwdr_over_r(r2.sqrt());
-                        grad_v += Viscosity::gradient_pair(p.mass[j], &(p.velocity[j] - vi), &grad_w);
-                    }
-                }
                 grad_v /= rho;
                 p.stress_over_rho2[i] = visc.pressure_tensor(p_s, &grad_v) * inv_rho2;
             }
@@ -234,7 +234,15 @@ impl<const D: usize> Physics<D> {
     /// viscous stress, beta viscosity, conduction, anti-clumping and the
     /// attraction); the attraction alone then visits the long part.
     pub fn force_pass(&self, p: &mut Particles<D>, nl: &NeighborList) {
-        let energy_mode = self.energy_mode();
+        // Two monomorphised loops: isothermal runs skip every du/dt term.
+        if self.energy_mode() {
+            self.force_loop::<true>(p, nl);
+        } else {
+            self.force_loop::<false>(p, nl);
+        }
+    }
+
+    fn force_loop<const ENERGY: bool>(&self, p: &mut Particles<D>, nl: &NeighborList) {
         let h = self.short.h;
         let h2 = h * h;
         let attraction = match (&self.attraction, &self.long) {
@@ -251,6 +259,10 @@ impl<const D: usize> Physics<D> {
             let vi = p.velocity[i];
             let mut acc = SVector::<f64, D>::zeros();
             let mut du = 0.0;
+            // The attraction's sums: sum m_j grad W(H) and sum m_j v_ij . grad W(H),
+            // scaled by 2a and -a once at the end (attraction.rs).
+            let mut attract = SVector::<f64, D>::zeros();
+            let mut attract_work = 0.0;
             for &j in nl.short(i) {
                 let j = j as usize;
                 let x_ij = xi - p.position[j];
@@ -267,36 +279,26 @@ impl<const D: usize> Physics<D> {
                     let (a_pair, du_pair) = if self.viscosity.is_some() {
                         pressure::tensor_pair(&p.stress_over_rho2[i], &p.stress_over_rho2[j], pi_ij, &v_ij, &grad_w)
                     } else {
-                        pressure::isotropic_pair(
-                            p.pressure_over_rho2[i],
-                            p.pressure_over_rho2[j],
-                            pi_ij,
-                            &v_ij,
-                            &grad_w,
-                        )
+                        pressure::isotropic_pair(p.pressure_over_rho2[i], p.pressure_over_rho2[j], pi_ij, &v_ij, &grad_w)
                     };
                     acc += a_pair * m_j;
-                    if energy_mode {
+                    if ENERGY {
                         du += du_pair * m_j;
                         if self.conduction.is_some() {
                             du += m_j
-                                * Conduction::heating_pair(
-                                    &p.heat_flux_over_rho2[i],
-                                    &p.heat_flux_over_rho2[j],
-                                    &grad_w,
-                                );
+                                * Conduction::heating_pair(&p.heat_flux_over_rho2[i], &p.heat_flux_over_rho2[j], &grad_w);
                         }
                     }
                     if let Some(ac) = &self.anti_clumping {
                         acc += ac.core.force(&x_ij, r2) / p.mass[i];
                     }
                 }
-                if let Some((attr, long, long2)) = attraction {
+                if let Some((_, long, long2)) = attraction {
                     if r2 < long2 {
-                        let (a_pair, du_pair) = attr.pair(&v_ij, &(x_ij * long.dwdr_over_r(r)));
-                        acc += a_pair * m_j;
-                        if energy_mode {
-                            du += du_pair * m_j;
+                        let grad_w = x_ij * (m_j * long.dwdr_over_r(r));
+                        attract += grad_w;
+                        if ENERGY {
+                            attract_work += v_ij.dot(&grad_w);
                         }
                     }
                 }
@@ -310,13 +312,16 @@ impl<const D: usize> Physics<D> {
                     if r2 >= long2 {
                         continue;
                     }
-                    let grad_w = x_ij * long.dwdr_over_r(r2.sqrt());
-                    let (a_pair, du_pair) = attr.pair(&(vi - p.velocity[j]), &grad_w);
-                    let m_j = p.mass[j];
-                    acc += a_pair * m_j;
-                    if energy_mode {
-                        du += du_pair * m_j;
+                    let grad_w = x_ij * (p.mass[j] * long.dwdr_over_r(r2.sqrt()));
+                    attract += grad_w;
+                    if ENERGY {
+                        attract_work += (vi - p.velocity[j]).dot(&grad_w);
                     }
+                }
+                let (a_sum, du_sum) = attr.sums(&attract, attract_work);
+                acc += a_sum;
+                if ENERGY {
+                    du += du_sum;
                 }
             }
             if let Some(wall) = &self.wall {
