@@ -45,14 +45,18 @@ pub struct Lucy<const D: usize> {
     pub h: f64,
     inv_h: f64,
     norm: f64,
+    /// -12 a_d / h^2: dW/dr / r = grad_coeff (1 - q)^2.
+    grad_coeff: f64,
 }
 
 impl<const D: usize> Lucy<D> {
     pub fn new(h: f64) -> Self {
+        let norm = lucy_norm::<D>(h);
         Self {
             h,
             inv_h: 1.0 / h,
-            norm: lucy_norm::<D>(h),
+            norm,
+            grad_coeff: -12.0 * norm / (h * h),
         }
     }
 
@@ -77,11 +81,27 @@ impl<const D: usize> Lucy<D> {
     /// particles feel no singular force.
     #[inline]
     pub fn dwdr_over_r(&self, r: f64) -> f64 {
-        let q = r * self.inv_h;
-        if q >= 1.0 {
+        if r >= self.h {
             return 0.0;
         }
+        self.dwdr_over_r_inside(r)
+    }
+
+    /// `w` for a pair already known to be inside the support (r < h): the
+    /// hot loops test r^2 < h^2 once and skip the test here.
+    #[inline]
+    pub fn w_inside(&self, r: f64) -> f64 {
+        debug_assert!(r < self.h);
+        let q = r * self.inv_h;
         let one_minus = 1.0 - q;
-        -12.0 * self.norm * one_minus * one_minus * self.inv_h * self.inv_h
+        self.norm * (1.0 + 3.0 * q) * one_minus * one_minus * one_minus
+    }
+
+    /// `dwdr_over_r` for a pair already known to be inside the support.
+    #[inline]
+    pub fn dwdr_over_r_inside(&self, r: f64) -> f64 {
+        debug_assert!(r < self.h);
+        let one_minus = 1.0 - r * self.inv_h;
+        self.grad_coeff * one_minus * one_minus
     }
 }

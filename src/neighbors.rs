@@ -111,6 +111,22 @@ fn cell_of<const D: usize>(x: &SVector<f64, D>, origin: &SVector<f64, D>, inv_ce
     c
 }
 
+/// The owned particles in cell order (cells of the neighbour grid, last axis
+/// slowest; global id inside a cell): stored this way, the neighbours of a
+/// particle sit in a few contiguous runs of memory.
+pub fn cell_order<const D: usize>(particles: &Particles<D>, cutoffs: &Cutoffs, origin: &SVector<f64, D>) -> Vec<usize> {
+    let inv_cell = CELLS_PER_CUTOFF as f64 / cutoffs.max();
+    let mut keys: Vec<([i64; D], u64, usize)> = (0..particles.n_owned)
+        .map(|k| {
+            let mut c = cell_of(&particles.position[k], origin, inv_cell);
+            c.reverse();
+            (c, particles.id[k], k)
+        })
+        .collect();
+    keys.sort_unstable();
+    keys.into_iter().map(|k| k.2).collect()
+}
+
 /// Build the lists for all owned fluid particles, searching owned + ghosts.
 ///
 /// `origin` is the global grid anchor (the domain's lower corner) so that every

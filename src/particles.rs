@@ -169,6 +169,35 @@ impl<const D: usize> Particles<D> {
         self.n_owned = self.id.len();
     }
 
+    /// Reorder the owned particles: new position k holds old particle
+    /// `order[k]` (ghosts must have been dropped). Storage order never changes
+    /// results (the neighbour order is canonical), only memory locality.
+    pub fn permute_owned(&mut self, order: &[usize]) {
+        debug_assert_eq!(self.len(), self.n_owned, "drop ghosts before permute_owned");
+        debug_assert_eq!(order.len(), self.n_owned);
+        fn permute<T: Clone>(v: &mut Vec<T>, order: &[usize]) {
+            if v.len() == order.len() {
+                *v = order.iter().map(|&k| v[k].clone()).collect();
+            }
+        }
+        permute(&mut self.id, order);
+        permute(&mut self.kind, order);
+        permute(&mut self.origin, order);
+        permute(&mut self.mass, order);
+        permute(&mut self.position, order);
+        permute(&mut self.velocity, order);
+        permute(&mut self.internal_energy, order);
+        permute(&mut self.acceleration, order);
+        permute(&mut self.energy_rate, order);
+        permute(&mut self.density, order);
+        permute(&mut self.density_long, order);
+        permute(&mut self.temperature, order);
+        permute(&mut self.pressure, order);
+        permute(&mut self.pressure_over_rho2, order);
+        permute(&mut self.stress_over_rho2, order);
+        permute(&mut self.heat_flux_over_rho2, order);
+    }
+
     /// Append a ghost: a read-only copy of another rank's particle. Its
     /// derived fields arrive later (`fit_derived` sizes them).
     pub fn push_ghost(&mut self, id: u64, kind: Kind, mass: f64, position: SVector<f64, D>, velocity: SVector<f64, D>) {

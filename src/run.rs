@@ -288,6 +288,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             built_at: Vec::new(),
             rebuilds: 0,
         };
+        sim.migrate();
         sim.evaluate_forces(true);
         // Then faces by the measured work (neighbour pairs) of the first list.
         if layout.rebalance_every > 0 && domain.size > 1 {
@@ -301,11 +302,17 @@ impl<'d, const D: usize> Simulation<'d, D> {
         sim
     }
 
-    /// Send owned particles that left this rank's slab to their owners.
+    /// Send owned particles that left this rank's slab to their owners, then
+    /// store the owned particles in cell order (ghosts are sent in that order
+    /// too), so that the neighbours of a particle lie in a few contiguous
+    /// runs of memory. Only before a rebuild: indices change here.
     pub fn migrate(&mut self) {
         let clock = Instant::now();
         self.decomposition.migrate(self.domain, &mut self.particles);
         self.timers.communication += clock.elapsed().as_secs_f64();
+        let cutoffs = self.physics.cutoffs().widened(self.layout.skin);
+        let order = neighbors::cell_order(&self.particles, &cutoffs, &self.origin);
+        self.particles.permute_owned(&order);
     }
 
     /// The work of each owned particle: one plus its neighbour entries.
@@ -388,6 +395,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
     /// (after a migration); otherwise the ghosts' positions are refreshed.
     pub fn evaluate_forces(&mut self, rebuild: bool) {
         let clock = Instant::now();
+        let cutoffs = self.physics.cutoffs().widened(self.layout.skin);
         if rebuild {
             self.decomposition.build_halo(self.domain, &mut self.particles);
         } else {
@@ -395,7 +403,6 @@ impl<'d, const D: usize> Simulation<'d, D> {
         }
         let t0 = Instant::now();
         if rebuild {
-            let cutoffs = self.physics.cutoffs().widened(self.layout.skin);
             self.neighbors = neighbors::build(&self.particles, &cutoffs, &self.origin);
             self.built_at = self.particles.position[..self.particles.n_owned].to_vec();
             self.rebuilds += 1;

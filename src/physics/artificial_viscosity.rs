@@ -30,8 +30,11 @@ impl ArtificialViscosity {
             return 0.0;
         }
         let eps = 0.1 * h_ij;
-        let phi = h_ij * approach / (r2 + eps * eps);
-        let rho_ij = 0.5 * (rho_i + rho_j);
-        self.beta * phi * phi / rho_ij
+        // beta phi^2 / rho_ij with one division (phi's denominator squared
+        // times the mean density): the pair loop's most expensive term.
+        let denominator = r2 + eps * eps;
+        let numerator = h_ij * approach;
+        let rho_sum = rho_i + rho_j;
+        2.0 * self.beta * numerator * numerator / (denominator * denominator * rho_sum)
     }
 }

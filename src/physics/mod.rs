@@ -139,9 +139,9 @@ impl<const D: usize> Physics<D> {
                 let r2 = x_ij.norm_squared();
                 if r2 < h2 {
                     let r = r2.sqrt();
-                    rho += p.mass[j] * self.short.w(r);
+                    rho += p.mass[j] * self.short.w_inside(r);
                     if with_gradient {
-                        let grad_w = x_ij * self.short.dwdr_over_r(r);
+                        let grad_w = x_ij * self.short.dwdr_over_r_inside(r);
                         grad_v += Viscosity::gradient_pair(p.mass[j], &(p.velocity[j] - vi), &grad_w);
                     }
                 }
@@ -155,7 +155,7 @@ impl<const D: usize> Physics<D> {
                     let j = j as usize;
                     let r2 = (xi - p.position[j]).norm_squared();
                     if r2 < long2 {
-                        rho_long += p.mass[j] * long.w(r2.sqrt());
+                        rho_long += p.mass[j] * long.w_inside(r2.sqrt());
                     }
                 }
                 p.density_long[i] = rho_long;
@@ -212,7 +212,7 @@ impl<const D: usize> Physics<D> {
                 if r2 >= h2 {
                     continue;
                 }
-                let grad_w = x_ij * self.short.dwdr_over_r(r2.sqrt());
+                let grad_w = x_ij * self.short.dwdr_over_r_inside(r2.sqrt());
                 q += Conduction::flux_pair(
                     p.mass[j],
                     p.density[i],
@@ -263,6 +263,8 @@ impl<const D: usize> Physics<D> {
             // scaled by 2a and -a once at the end (attraction.rs).
             let mut attract = SVector::<f64, D>::zeros();
             let mut attract_work = 0.0;
+            // Core forces are per unit mass of i.
+            let inv_mass_i = 1.0 / p.mass[i];
             for &j in nl.short(i) {
                 let j = j as usize;
                 let x_ij = xi - p.position[j];
@@ -271,7 +273,7 @@ impl<const D: usize> Physics<D> {
                 let v_ij = vi - p.velocity[j];
                 let r = r2.sqrt();
                 if r2 < h2 {
-                    let grad_w = x_ij * self.short.dwdr_over_r(r);
+                    let grad_w = x_ij * self.short.dwdr_over_r_inside(r);
                     let pi_ij = match &self.artificial_viscosity {
                         Some(av) => av.pair(h, &v_ij, &x_ij, r2, p.density[i], p.density[j]),
                         None => 0.0,
@@ -279,23 +281,33 @@ impl<const D: usize> Physics<D> {
                     let (a_pair, du_pair) = if self.viscosity.is_some() {
                         pressure::tensor_pair(&p.stress_over_rho2[i], &p.stress_over_rho2[j], pi_ij, &v_ij, &grad_w)
                     } else {
-                        pressure::isotropic_pair(p.pressure_over_rho2[i], p.pressure_over_rho2[j], pi_ij, &v_ij, &grad_w)
+                        pressure::isotropic_pair(
+                            p.pressure_over_rho2[i],
+                            p.pressure_over_rho2[j],
+                            pi_ij,
+                            &v_ij,
+                            &grad_w,
+                        )
                     };
                     acc += a_pair * m_j;
                     if ENERGY {
                         du += du_pair * m_j;
                         if self.conduction.is_some() {
                             du += m_j
-                                * Conduction::heating_pair(&p.heat_flux_over_rho2[i], &p.heat_flux_over_rho2[j], &grad_w);
+                                * Conduction::heating_pair(
+                                    &p.heat_flux_over_rho2[i],
+                                    &p.heat_flux_over_rho2[j],
+                                    &grad_w,
+                                );
                         }
                     }
                     if let Some(ac) = &self.anti_clumping {
-                        acc += ac.core.force(&x_ij, r2) / p.mass[i];
+                        acc += ac.core.force(&x_ij, r2) * inv_mass_i;
                     }
                 }
                 if let Some((_, long, long2)) = attraction {
                     if r2 < long2 {
-                        let grad_w = x_ij * (m_j * long.dwdr_over_r(r));
+                        let grad_w = x_ij * (m_j * long.dwdr_over_r_inside(r));
                         attract += grad_w;
                         if ENERGY {
                             attract_work += v_ij.dot(&grad_w);
@@ -312,7 +324,7 @@ impl<const D: usize> Physics<D> {
                     if r2 >= long2 {
                         continue;
                     }
-                    let grad_w = x_ij * (p.mass[j] * long.dwdr_over_r(r2.sqrt()));
+                    let grad_w = x_ij * (p.mass[j] * long.dwdr_over_r_inside(r2.sqrt()));
                     attract += grad_w;
                     if ENERGY {
                         attract_work += (vi - p.velocity[j]).dot(&grad_w);
@@ -327,7 +339,7 @@ impl<const D: usize> Physics<D> {
             if let Some(wall) = &self.wall {
                 for &j in nl.walls(i) {
                     let x_ij = xi - p.position[j as usize];
-                    acc += wall.core.force(&x_ij, x_ij.norm_squared()) / p.mass[i];
+                    acc += wall.core.force(&x_ij, x_ij.norm_squared()) * inv_mass_i;
                 }
             }
             if let Some(g) = &self.gravity {
