@@ -26,8 +26,8 @@ trap 'rm -rf "$work"' EXIT
 all_cases=(
   "2d-10k input/bench/drop2d.toml 200 drop.0.diameter=90.3"
   "2d-40k input/bench/drop2d.toml 100 drop.0.diameter=180.5"
-  "2d-160k input/bench/drop2d.toml 25 drop.0.diameter=361.0"
-  "3d-50k input/bench/drop3d.toml 10 drop.0.diameter=37.9"
+  "2d-160k input/bench/drop2d.toml 50 drop.0.diameter=361.0"
+  "3d-50k input/bench/drop3d.toml 20 drop.0.diameter=37.9"
 )
 selected="${CASES:-2d-10k 2d-40k 2d-160k 3d-50k}"
 
@@ -48,7 +48,7 @@ for case in "${all_cases[@]}"; do
         exit 1
       fi
       echo "== $name $ranks $k" >> "$logs"
-      grep -E "particles \(|done:|time per part" "$out.log" >> "$logs"
+      grep -E "particles \(|done:|time per part|rebuilt" "$out.log" >> "$logs"
       rm -rf "$out"
     done
   done
@@ -73,9 +73,12 @@ for line in open(logs):
     if m:
         rec["steps"], rec["wall"] = int(m.group(1)), float(m.group(2))
         rec["rate"], rec["pairs"] = float(m.group(3)), float(m.group(4))
+    m = re.search(r"rebuilt (\d+) times in (\d+) steps; load imbalance \(max/mean busy time over ranks\) ([\d.]+)", line)
+    if m:
+        rec["rebuilds"], rec["imbalance"] = int(m.group(1)), float(m.group(3))
     m = re.search(r"time per part \(rank 0\): (.*)", line)
     if m:
-        rec["parts"] = dict((name.strip(), float(v)) for name, v in re.findall(r"([a-z0-9 ()-]+?) ([\d.]+)%", m.group(1)))
+        rec["parts"] = dict((name.strip(), float(v)) for name, v in re.findall(r"([^;]+?) ([\d.]+)%", m.group(1)))
 
 def med(key, field):
     return statistics.median(r[field] for r in runs[key])
@@ -88,8 +91,8 @@ for (name, _) in runs:
     if name not in names:
         names.append(name)
 rows = []
-header = ("| case | particles | ranks | ms/step | particle-steps/s | pairs/s | comm % | search % | pass 1 % | pass 3 % | rest % | 2-rank speed-up |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|")
+header = ("| case | particles | ranks | ms/step | particle-steps/s | pairs/s | comm % | search % | pass 1 % | pass 3 % | rest % | rebuilds | busy max/mean | 2-rank speed-up |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for name in names:
     for ranks in (1, 2):
         k = (name, ranks)
@@ -102,7 +105,8 @@ for name in names:
             speedup = f"{med((name, 1), 'wall') / med(k, 'wall'):.2f}"
         rows.append(f"| {name} | {runs[k][0]['n']} | {ranks} | {ms:.1f} | {med(k, 'rate'):.3e} | {med(k, 'pairs'):.3e} | "
                     f"{share(k, 'communication'):.1f} | {share(k, 'neighbour search'):.1f} | {share(k, 'pass 1 (densities)'):.1f} | "
-                    f"{share(k, 'pass 3 (forces)'):.1f} | {share(k, 'integration, checks and output'):.1f} | {speedup} |")
+                    f"{share(k, 'pass 3 (forces)'):.1f} | {share(k, 'integration and output'):.1f} | "
+                    f"{runs[k][0]['rebuilds']}/{steps} | {med(k, 'imbalance'):.3f} | {speedup} |")
 table = header + "\n" + "\n".join(rows)
 print(table)
 if write:

@@ -201,6 +201,11 @@ pub struct PassTimers {
 }
 
 impl PassTimers {
+    /// Seconds of computing (search and passes), without communication.
+    pub fn busy(&self) -> f64 {
+        self.neighbours + self.density_pass + self.heat_flux_pass + self.force_pass
+    }
+
     /// "name share%" entries of the largest parts, against `total` seconds.
     pub fn report(&self, total: f64) -> String {
         let parts = [
@@ -217,10 +222,10 @@ impl PassTimers {
             .map(|(name, t)| format!("{name} {:.1}%", 100.0 * t / total.max(1e-12)))
             .collect();
         text.push(format!(
-            "integration, checks and output {:.1}%",
+            "integration and output {:.1}%",
             100.0 * rest.max(0.0) / total.max(1e-12)
         ));
-        text.join(", ")
+        text.join("; ")
     }
 }
 
@@ -249,7 +254,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
         let halo_width = physics.cutoffs().max() + layout.skin;
         // First faces: equal particle counts (every rank holds all particles,
         // so every rank computes the same faces without communication).
-        let mut counts = WorkHistogram::new(box_min[layout.axis], box_max[layout.axis], 0.5 * halo_width);
+        let mut counts = WorkHistogram::for_faces(box_min[layout.axis], box_max[layout.axis], halo_width);
         for x in &particles.position {
             counts.add(x[layout.axis], 1);
         }
@@ -331,11 +336,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
     /// caller migrates and rebuilds next.
     pub fn rebalance(&mut self) -> (f64, f64) {
         let axis = self.layout.axis;
-        let mut local = WorkHistogram::new(
-            self.box_min[axis],
-            self.box_max[axis],
-            0.5 * self.decomposition.halo_width,
-        );
+        let mut local = WorkHistogram::for_faces(self.box_min[axis], self.box_max[axis], self.decomposition.halo_width);
         let mut mine = 0u64;
         for i in 0..self.particles.n_owned {
             let w = self.particle_work(i);
@@ -995,6 +996,7 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     }
     // Time only the loop: the set-up force evaluations are not part of it.
     sim.timers = PassTimers::default();
+    sim.rebuilds = 0;
     let started = Instant::now();
     let mut last_report = Instant::now();
     let mut good: OwnedState<D> = sim.particles.owned_state();
@@ -1050,6 +1052,11 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     agreed(csv.flush().map_err(|e| format!("diagnostics.csv: {e}")))?;
     let wall = started.elapsed().as_secs_f64();
     let pairs = domain.global_sum_u64(sim.pairs_visited);
+    // Load imbalance in time: max/mean over ranks of the time spent in the
+    // passes and the search (waiting at reductions and exchanges excluded).
+    let busy = domain.all_gather_f64(&[sim.timers.busy()]);
+    let busy_imbalance =
+        busy.iter().cloned().fold(0.0, f64::max) / (busy.iter().sum::<f64>() / busy.len() as f64).max(1e-12);
     if domain.is_root() {
         log::info!(
             "done: {} steps to t = {:.5} in {:.2} s; {:.3e} fluid particle-steps/s, {:.3e} neighbour pairs/s",
@@ -1060,6 +1067,11 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             pairs as f64 / wall.max(1e-12)
         );
         log::info!("time per part (rank 0): {}", sim.timers.report(wall));
+        log::info!(
+            "neighbour lists rebuilt {} times in {} steps; load imbalance (max/mean busy time over ranks) {busy_imbalance:.3}",
+            sim.rebuilds,
+            sim.step
+        );
         log::info!(
             "final state: kinetic energy {:.6e}, total energy {:.6e}, max density {:.4}, spread {:.3}, apex {:.3}, {} fluid particles",
             last.kinetic_energy,

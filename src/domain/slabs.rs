@@ -80,6 +80,15 @@ impl WorkHistogram {
         }
     }
 
+    /// Bins for placing slab faces: 1/32 of the halo width, so that a face
+    /// can sit within a few percent of a slab's work of the balanced place
+    /// (bins of half the halo width left a 3D ball 14 % out of balance),
+    /// but at most 2^16 bins over the box.
+    pub fn for_faces(lo: f64, hi: f64, halo_width: f64) -> Self {
+        let width = (halo_width / 32.0).max((hi - lo) / 65536.0);
+        Self::new(lo, hi, width)
+    }
+
     /// The bin of coordinate x (clamped to the first and last bin).
     pub fn bin(&self, x: f64) -> usize {
         let b = ((x - self.lo) / self.width).floor();
