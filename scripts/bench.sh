@@ -22,21 +22,24 @@ bin=target/release/dropmpi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-# name scene steps overrides...
+# name scene steps ranks overrides...
 all_cases=(
-  "2d-10k input/bench/drop2d.toml 200 drop.0.diameter=90.3"
-  "2d-40k input/bench/drop2d.toml 100 drop.0.diameter=180.5"
-  "2d-160k input/bench/drop2d.toml 50 drop.0.diameter=361.0"
-  "3d-50k input/bench/drop3d.toml 20 drop.0.diameter=37.9"
+  "2d-10k input/bench/drop2d.toml 200 1,2 drop.0.diameter=90.3"
+  "2d-40k input/bench/drop2d.toml 100 1,2 drop.0.diameter=180.5"
+  "2d-160k input/bench/drop2d.toml 50 1,2 drop.0.diameter=361.0"
+  "3d-50k input/bench/drop3d.toml 20 1,2 drop.0.diameter=37.9"
+  "2d-40k-skin0 input/bench/drop2d.toml 100 1 drop.0.diameter=180.5 decomposition.skin=0.0"
+  "2d-40k-skin0.2 input/bench/drop2d.toml 100 1 drop.0.diameter=180.5 decomposition.skin=0.2"
+  "2d-40k-skin0.8 input/bench/drop2d.toml 100 1 drop.0.diameter=180.5 decomposition.skin=0.8"
 )
-selected="${CASES:-2d-10k 2d-40k 2d-160k 3d-50k}"
+selected="${CASES:-2d-10k 2d-40k 2d-160k 3d-50k 2d-40k-skin0 2d-40k-skin0.2 2d-40k-skin0.8}"
 
 logs="$work/logs.txt"
 : > "$logs"
 for case in "${all_cases[@]}"; do
-  read -r name scene steps overrides <<< "$case"
+  read -r name scene steps rank_list overrides <<< "$case"
   [[ " $selected " == *" $name "* ]] || continue
-  for ranks in 1 2; do
+  for ranks in ${rank_list//,/ }; do
     for ((k = 1; k <= repeats; k++)); do
       out="$work/$name-$ranks-$k"
       sets=(--set "run.steps=$steps")

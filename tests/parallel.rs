@@ -24,6 +24,11 @@ fn scene(name: &str) -> String {
 /// Run the scene on `ranks` ranks into `out`; the run must end normally
 /// within the timeout (a hang fails the test).
 fn run_on(ranks: usize, scene: &str, sets: &[&str], out: &Path) {
+    run_expecting(ranks, scene, sets, out, 0);
+}
+
+/// Run and require exit code `code`; returns stderr.
+fn run_expecting(ranks: usize, scene: &str, sets: &[&str], out: &Path, code: i32) -> String {
     let mut args: Vec<String> = vec![
         "300".into(),
         "mpirun".into(),
@@ -43,12 +48,9 @@ fn run_on(ranks: usize, scene: &str, sets: &[&str], out: &Path) {
         .env("RUST_LOG", "warn")
         .output()
         .expect("timeout and mpirun (MPICH: scripts/setup.sh)");
-    assert_eq!(
-        result.status.code(),
-        Some(0),
-        "{ranks} rank(s): {}",
-        String::from_utf8_lossy(&result.stderr)
-    );
+    let stderr = String::from_utf8_lossy(&result.stderr).into_owned();
+    assert_eq!(result.status.code(), Some(code), "{ranks} rank(s): {stderr}");
+    stderr
 }
 
 fn snapshot_names(out: &Path) -> Vec<String> {
@@ -205,4 +207,33 @@ fn rebuild_every_step_keeps_the_contract() {
         ],
         &[3],
     );
+}
+
+/// A state that goes bad on some rank stops every rank at the same step with
+/// the same message (the failing particle with the lowest id), exit 3, and
+/// the last good state they write together is the serial one.
+#[test]
+fn a_failure_on_one_rank_stops_all_with_the_serial_message() {
+    let dir = scratch("failure");
+    // A large block at spacing 0.8 collapses and focuses into the density pole.
+    let sets = ["drop.0.n=[44,44]", "run.steps=1000", "output.snapshot_every=100000"];
+    let error_line = |stderr: &str| -> String {
+        stderr
+            .lines()
+            .find(|l| l.starts_with("error:"))
+            .unwrap_or_else(|| panic!("no error line in {stderr}"))
+            .replace(&dir.display().to_string(), "DIR")
+    };
+    let serial = dir.join("n1");
+    let expected = error_line(&run_expecting(1, &scene("formation.toml"), &sets, &serial, 3));
+    assert!(
+        expected.contains("density") && expected.contains("last good state"),
+        "{expected}"
+    );
+    for ranks in [2, 3] {
+        let out = dir.join(format!("n{ranks}"));
+        let line = error_line(&run_expecting(ranks, &scene("formation.toml"), &sets, &out, 3));
+        assert_eq!(line, expected, "{ranks} ranks");
+        assert_identical(&serial, &out, &format!("failure, 1 vs {ranks} ranks"));
+    }
 }

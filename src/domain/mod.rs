@@ -233,9 +233,9 @@ impl Domain {
         if !self.any(local.is_some()) {
             return None;
         }
-        // Gathered and searched here rather than reduced with MPI_MIN: an
-        // MPI_MIN over MPI_UINT64_T gave u64::MAX in a three-rank run with
-        // Debian's MPICH 4.0.2 (ch4:ucx); not investigated further.
+        // Gathered and searched here rather than reduced with MPI_MIN: with
+        // Debian's MPICH 4.0.2 (ch4:ucx) MPI_MIN over MPI_UINT64_T compares
+        // as signed (u64::MAX "wins" as -1); see docs/parallel.md.
         let keys = self.all_gather_u64(key);
         let least = *keys.iter().min().expect("at least one rank");
         let speaker = keys.iter().position(|&k| k == least).expect("the least key is held") as i32;
