@@ -31,8 +31,9 @@ all_cases=(
   "2d-40k-skin0 input/bench/drop2d.toml 100 1 drop.0.diameter=180.5 decomposition.skin=0.0"
   "2d-40k-skin0.2 input/bench/drop2d.toml 100 1 drop.0.diameter=180.5 decomposition.skin=0.2"
   "2d-40k-skin0.8 input/bench/drop2d.toml 100 1 drop.0.diameter=180.5 decomposition.skin=0.8"
+  "2d-40k-pair input/bench/drop2d.toml 100 pair drop.0.diameter=180.5"
 )
-selected="${CASES:-2d-10k 2d-40k 2d-160k 3d-50k 2d-40k-skin0 2d-40k-skin0.2 2d-40k-skin0.8}"
+selected="${CASES:-2d-10k 2d-40k 2d-160k 3d-50k 2d-40k-skin0 2d-40k-skin0.2 2d-40k-skin0.8 2d-40k-pair}"
 
 logs="$work/logs.txt"
 : > "$logs"
@@ -44,6 +45,21 @@ for case in "${all_cases[@]}"; do
       out="$work/$name-$ranks-$k"
       sets=(--set "run.steps=$steps")
       for o in $overrides; do sets+=(--set "$o"); done
+      if [[ "$ranks" == pair ]]; then
+        # The control: two independent 1-rank runs at once. Their slowdown
+        # against one alone is what sharing the machine costs, MPI or not,
+        # so 2 x (alone / together) is the ceiling of a 2-rank speed-up.
+        echo "running $name: two 1-rank runs at once, repeat $k" >&2
+        RUST_LOG=info "$bin" "$scene" "${sets[@]}" --output "$out-a" > "$out-a.log" 2>&1 &
+        RUST_LOG=info "$bin" "$scene" "${sets[@]}" --output "$out-b" > "$out-b.log" 2>&1
+        wait
+        for part in a b; do
+          echo "== $name 0 $k" >> "$logs"
+          grep -E "particles \(|done:|time per part|rebuilt" "$out-$part.log" >> "$logs"
+        done
+        rm -rf "$out-a" "$out-b"
+        continue
+      fi
       echo "running $name on $ranks rank(s), repeat $k" >&2
       if ! RUST_LOG=info mpirun -n "$ranks" "$bin" "$scene" "${sets[@]}" --output "$out" > "$out.log" 2>&1; then
         echo "bench: $name on $ranks rank(s) failed; its log:" >&2
@@ -97,7 +113,7 @@ rows = []
 header = ("| case | particles | ranks | ms/step | particle-steps/s | pairs/s | comm % | search % | pass 1 % | pass 3 % | rest % | rebuilds | busy max/mean | 2-rank speed-up |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for name in names:
-    for ranks in (1, 2):
+    for ranks in (0, 1, 2):
         k = (name, ranks)
         if k not in runs:
             continue
@@ -106,7 +122,11 @@ for name in names:
         speedup = ""
         if ranks == 2 and (name, 1) in runs:
             speedup = f"{med((name, 1), 'wall') / med(k, 'wall'):.2f}"
-        rows.append(f"| {name} | {runs[k][0]['n']} | {ranks} | {ms:.1f} | {med(k, 'rate'):.3e} | {med(k, 'pairs'):.3e} | "
+        base = name.removesuffix("-pair")
+        if ranks == 0 and (base, 1) in runs:
+            speedup = f"ceiling {2 * med((base, 1), 'wall') / med(k, 'wall'):.2f}"
+        shown = "2 x 1 at once" if ranks == 0 else ranks
+        rows.append(f"| {name} | {runs[k][0]['n']} | {shown} | {ms:.1f} | {med(k, 'rate'):.3e} | {med(k, 'pairs'):.3e} | "
                     f"{share(k, 'communication'):.1f} | {share(k, 'neighbour search'):.1f} | {share(k, 'pass 1 (densities)'):.1f} | "
                     f"{share(k, 'pass 3 (forces)'):.1f} | {share(k, 'integration and output'):.1f} | "
                     f"{runs[k][0]['rebuilds']}/{steps} | {med(k, 'imbalance'):.3f} | {speedup} |")

@@ -219,16 +219,26 @@ impl<const D: usize> Particles<D> {
     /// The owned particles' evolving state, as a copy (the last good state).
     /// It carries ids and kinds, so it stays valid when particles migrate.
     pub fn owned_state(&self) -> OwnedState<D> {
+        let mut state = OwnedState::default();
+        self.save_owned_state(&mut state);
+        state
+    }
+
+    /// `owned_state` into an existing copy, reusing its memory (every step
+    /// saves one: fresh allocations would cost page faults each time).
+    pub fn save_owned_state(&self, state: &mut OwnedState<D>) {
         let n = self.n_owned;
-        OwnedState {
-            id: self.id[..n].to_vec(),
-            kind: self.kind[..n].to_vec(),
-            origin: self.origin[..n].to_vec(),
-            mass: self.mass[..n].to_vec(),
-            position: self.position[..n].to_vec(),
-            velocity: self.velocity[..n].to_vec(),
-            internal_energy: self.internal_energy[..n].to_vec(),
+        fn copy<T: Clone>(to: &mut Vec<T>, from: &[T]) {
+            to.clear();
+            to.extend_from_slice(from);
         }
+        copy(&mut state.id, &self.id[..n]);
+        copy(&mut state.kind, &self.kind[..n]);
+        copy(&mut state.origin, &self.origin[..n]);
+        copy(&mut state.mass, &self.mass[..n]);
+        copy(&mut state.position, &self.position[..n]);
+        copy(&mut state.velocity, &self.velocity[..n]);
+        copy(&mut state.internal_energy, &self.internal_energy[..n]);
     }
 
     /// Replace the owned particles by a saved state (ghosts are dropped;
@@ -253,7 +263,7 @@ impl<const D: usize> Particles<D> {
 }
 
 /// The evolving state of the owned particles at one step.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct OwnedState<const D: usize> {
     pub id: Vec<u64>,
     pub kind: Vec<Kind>,

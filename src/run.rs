@@ -159,6 +159,15 @@ pub struct Simulation<'d, const D: usize> {
     built_at: Vec<SVector<f64, D>>,
     /// Neighbour-list rebuilds so far.
     pub rebuilds: u64,
+    /// Must the next step rebuild the lists? Decided at the end of a step.
+    rebuild_next: bool,
+    /// Reused buffers for the half-step v and u of `step`.
+    half_velocity: Vec<SVector<f64, D>>,
+    half_energy: Vec<f64>,
+    /// This rank's first bad particle after the last step (`close_step`).
+    pub failure: Option<StateFailure>,
+    /// Did any rank find a bad particle after the last step?
+    pub failed_somewhere: bool,
 }
 
 /// How the work is laid out: the split axis, the neighbour-list skin and
@@ -292,6 +301,11 @@ impl<'d, const D: usize> Simulation<'d, D> {
             layout,
             built_at: Vec::new(),
             rebuilds: 0,
+            rebuild_next: true,
+            half_velocity: Vec::new(),
+            half_energy: Vec::new(),
+            failure: None,
+            failed_somewhere: false,
         };
         sim.migrate();
         sim.evaluate_forces(true);
@@ -301,9 +315,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             sim.migrate();
             sim.evaluate_forces(true);
         }
-        if adaptive {
-            sim.dt = sim.dt.min(sim.stable_dt());
-        }
+        sim.close_step(true);
         sim
     }
 
@@ -352,7 +364,14 @@ impl<'d, const D: usize> Simulation<'d, D> {
         let after = imbalance(&slabs.work_per_rank(&global));
         if self.domain.is_root() {
             let inner = &slabs.faces[1..slabs.faces.len() - 1];
-            log::info!(
+            // Every few hundred steps a line; only the moves that matter at info level.
+            let level = if self.step == 0 || before > 1.02 {
+                log::Level::Info
+            } else {
+                log::Level::Debug
+            };
+            log::log!(
+                level,
                 "step {}: rebalance: work imbalance (max/mean neighbour entries per rank) {before:.3} -> {after:.3} (predicted); faces {:?}",
                 self.step,
                 inner.iter().map(|f| (f * 1000.0).round() / 1000.0).collect::<Vec<_>>()
@@ -362,24 +381,41 @@ impl<'d, const D: usize> Simulation<'d, D> {
         (before, after)
     }
 
-    /// Is a neighbour-list rebuild due (collective)? With a skin s, when some
-    /// particle has moved s/2 since the last build; always without a skin,
-    /// and on rebalance steps.
-    fn rebuild_due(&self) -> bool {
-        if self.layout.skin <= 0.0 || self.rebalance_due() {
-            return true;
-        }
+    /// End of a step (and of the set-up), in ONE collective reduction: the
+    /// global extremes for the step limit, the largest distance moved since
+    /// the last rebuild, and whether any rank holds a bad particle. Sets the
+    /// next dt (adaptive mode; `first`: no larger than the scene's dt), the
+    /// failure flags, and whether the next step must rebuild: it must when
+    /// a particle may then have moved skin/2, bounded with the global speed
+    /// and acceleration as moved + dt (v_max + dt/2 a_max). One
+    /// synchronisation instead of three keeps ranks from waiting on each other.
+    pub fn close_step(&mut self, first: bool) {
         let p = &self.particles;
+        let extremes = integrate::state_extremes(p, &self.physics);
         let mut moved2 = 0.0f64;
-        for i in 0..p.n_owned {
-            if p.kind[i] == Kind::Fluid {
-                moved2 = moved2.max((p.position[i] - self.built_at[i]).norm_squared());
+        if self.built_at.len() == p.n_owned {
+            for i in 0..p.n_owned {
+                if p.kind[i] == Kind::Fluid {
+                    moved2 = moved2.max((p.position[i] - self.built_at[i]).norm_squared());
+                }
             }
         }
         // NaN positions count as "moved": rebuild, and the state check reports them.
-        let moved2 = if moved2.is_nan() { f64::INFINITY } else { moved2 };
-        let half_skin = 0.5 * self.layout.skin;
-        self.domain.global_max(moved2) >= half_skin * half_skin
+        let moved = if moved2.is_nan() { f64::INFINITY } else { moved2.sqrt() };
+        self.failure = self.check_state();
+        let [c, v, a, rho, moved, failed] = {
+            let e = extremes.to_maxima();
+            let flag = if self.failure.is_some() { 1.0 } else { 0.0 };
+            self.domain.global_max_array([e[0], e[1], e[2], e[3], moved, flag])
+        };
+        let global = integrate::StateExtremes::from_maxima([c, v, a, rho]);
+        if self.adaptive {
+            let limit = integrate::step_limit(&global, &self.physics, self.cfl).min(self.dt_max);
+            self.dt = if first { self.dt.min(limit) } else { limit };
+        }
+        self.failed_somewhere = failed > 0.0;
+        let reach = moved + self.dt * (v + 0.5 * self.dt * a);
+        self.rebuild_next = self.layout.skin <= 0.0 || !(reach < 0.5 * self.layout.skin);
     }
 
     /// Is the step about to be taken a rebalance step? The list is rebuilt
@@ -429,13 +465,6 @@ impl<'d, const D: usize> Simulation<'d, D> {
         self.timers.force_pass += secs(t5, t6);
     }
 
-    /// The global stable step, capped by dt_max.
-    pub fn stable_dt(&self) -> f64 {
-        let local = integrate::state_extremes(&self.particles, &self.physics).to_maxima();
-        let global = integrate::StateExtremes::from_maxima(self.domain.global_max_array(local));
-        integrate::step_limit(&global, &self.physics, self.cfl).min(self.dt_max)
-    }
-
     /// One kick-drift-kick step of length `self.dt`. Forces are evaluated
     /// with the predicted velocity v_{n+1/2} + dt/2 a_n (and u likewise), so
     /// velocity-dependent terms see a second-order estimate of v_{n+1}.
@@ -444,7 +473,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
         let energy_mode = self.physics.energy_mode();
         integrate::kick(&mut self.particles, 0.5 * dt, energy_mode);
         integrate::drift(&mut self.particles, dt);
-        let rebuild = self.rebuild_due();
+        let rebuild = self.rebuild_next || self.rebalance_due();
         if rebuild {
             if self.rebalance_due() && self.domain.size > 1 {
                 self.rebalance();
@@ -452,14 +481,24 @@ impl<'d, const D: usize> Simulation<'d, D> {
             self.migrate();
         }
         let n = self.particles.n_owned;
-        let half_velocity = self.particles.velocity[..n].to_vec();
-        let half_energy = self.particles.internal_energy[..n].to_vec();
+        // v and u at the half step, kept (in reused buffers) while the forces
+        // see the predicted values.
+        let mut half_velocity = std::mem::take(&mut self.half_velocity);
+        let mut half_energy = std::mem::take(&mut self.half_energy);
+        half_velocity.clear();
+        half_velocity.extend_from_slice(&self.particles.velocity[..n]);
+        half_energy.clear();
+        if energy_mode {
+            half_energy.extend_from_slice(&self.particles.internal_energy[..n]);
+        }
         integrate::kick(&mut self.particles, 0.5 * dt, energy_mode);
         self.evaluate_forces(rebuild);
         self.particles.velocity[..n].copy_from_slice(&half_velocity);
         if energy_mode {
             self.particles.internal_energy[..n].copy_from_slice(&half_energy);
         }
+        self.half_velocity = half_velocity;
+        self.half_energy = half_energy;
         integrate::kick(&mut self.particles, 0.5 * dt, energy_mode);
         if energy_mode {
             // T and p_s were evaluated from the predicted u; report the corrected one.
@@ -467,9 +506,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
         }
         self.time += dt;
         self.step += 1;
-        if self.adaptive {
-            self.dt = self.stable_dt();
-        }
+        self.close_step(false);
     }
 
     /// What is wrong with owned fluid particle i, if anything: (quantity, detail).
@@ -581,7 +618,7 @@ fn relax_drop<const D: usize>(
         for v in sim.particles.velocity[..n].iter_mut() {
             *v *= keep;
         }
-        if let Some(what) = shared_failure(domain, sim.check_state(), true) {
+        if let Some(what) = shared_failure(&sim, true) {
             return Err(SceneError::new(
                 "relax",
                 &format!("relaxation of drop {drop_index} became unstable at {what}"),
@@ -906,12 +943,12 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
         }
         sim.evaluate_forces(true);
         // The first step limit was taken while u was not yet set: take it again.
-        if adaptive {
-            sim.dt = scene.time.dt.min(sim.stable_dt());
-        }
+        sim.dt = scene.time.dt;
     }
+    // The state checks again, now with the scene's density limit and u.
+    sim.close_step(true);
     // Every rank takes the same branch with the same message.
-    if let Some(what) = shared_failure(domain, sim.check_state(), false) {
+    if let Some(what) = shared_failure(&sim, false) {
         return Err(RunError::Scene(SceneError::new(
             "drop",
             &format!("the initial state is bad: {what}"),
@@ -1007,7 +1044,7 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             sim.dt = sim.dt.min(t - sim.time);
         }
         sim.step();
-        if let Some(failure) = shared_failure(domain, sim.check_state(), true) {
+        if let Some(failure) = shared_failure(&sim, true) {
             return Err(stop_unstable(
                 &mut sim,
                 &good,
@@ -1017,7 +1054,7 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
                 &mut csv,
             ));
         }
-        good = sim.particles.owned_state();
+        sim.particles.save_owned_state(&mut good);
         good_time = sim.time;
         let final_step = done(&sim);
         if sim.step.is_multiple_of(scene.output.diagnostics_every) || final_step {
@@ -1100,10 +1137,14 @@ fn fourfold_of<const D: usize>(sim: &Simulation<D>) -> f64 {
     diagnostics::fourfold_mode_in(sim.domain, &pts)
 }
 
-/// The failure with the lowest particle id over all ranks, described the
-/// same on every rank (None when no rank found one). Collective.
-fn shared_failure(domain: &Domain, local: Option<StateFailure>, with_step: bool) -> Option<String> {
-    domain.first_message(local.map(|f| {
+/// After `close_step`: the failure with the lowest particle id over all
+/// ranks, described the same on every rank (None when no rank found one).
+/// Collective only when some rank failed (every rank knows that flag).
+fn shared_failure<const D: usize>(sim: &Simulation<D>, with_step: bool) -> Option<String> {
+    if !sim.failed_somewhere {
+        return None;
+    }
+    sim.domain.first_message(sim.failure.clone().map(|f| {
         let step = if with_step {
             format!("step {}: ", f.step)
         } else {
