@@ -14,6 +14,78 @@ pub enum Kind {
     Wall = 1,
 }
 
+/// Apply `$body` to every per-particle column (`$v` is `&mut Vec<_>` of
+/// each in turn), so that adding a field cannot miss one of the operations
+/// that reshape the storage.
+macro_rules! for_each_column {
+    ($p:expr, $v:ident => $body:expr) => {{
+        {
+            let $v = &mut $p.id;
+            $body;
+        }
+        {
+            let $v = &mut $p.kind;
+            $body;
+        }
+        {
+            let $v = &mut $p.origin;
+            $body;
+        }
+        {
+            let $v = &mut $p.mass;
+            $body;
+        }
+        {
+            let $v = &mut $p.position;
+            $body;
+        }
+        {
+            let $v = &mut $p.velocity;
+            $body;
+        }
+        {
+            let $v = &mut $p.internal_energy;
+            $body;
+        }
+        {
+            let $v = &mut $p.acceleration;
+            $body;
+        }
+        {
+            let $v = &mut $p.energy_rate;
+            $body;
+        }
+        {
+            let $v = &mut $p.density;
+            $body;
+        }
+        {
+            let $v = &mut $p.density_long;
+            $body;
+        }
+        {
+            let $v = &mut $p.temperature;
+            $body;
+        }
+        {
+            let $v = &mut $p.pressure;
+            $body;
+        }
+        {
+            let $v = &mut $p.pressure_over_rho2;
+            $body;
+        }
+        {
+            let $v = &mut $p.stress_over_rho2;
+            $body;
+        }
+        {
+            let $v = &mut $p.heat_flux_over_rho2;
+            $body;
+        }
+    }};
+}
+
 /// Which optional derived fields exist (set once by `resize_derived`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct DerivedFields {
@@ -121,22 +193,7 @@ impl<const D: usize> Particles<D> {
     /// Drop every ghost: only the owned particles remain.
     pub fn drop_ghosts(&mut self) {
         let n = self.n_owned;
-        self.id.truncate(n);
-        self.kind.truncate(n);
-        self.origin.truncate(n);
-        self.mass.truncate(n);
-        self.position.truncate(n);
-        self.velocity.truncate(n);
-        self.internal_energy.truncate(n);
-        self.acceleration.truncate(n);
-        self.energy_rate.truncate(n);
-        self.density.truncate(n);
-        self.density_long.truncate(n);
-        self.temperature.truncate(n);
-        self.pressure.truncate(n);
-        self.pressure_over_rho2.truncate(n);
-        self.stress_over_rho2.truncate(n);
-        self.heat_flux_over_rho2.truncate(n);
+        for_each_column!(self, v => v.truncate(n));
     }
 
     /// Keep the owned particles whose flag is true, in their order (ghosts
@@ -150,22 +207,7 @@ impl<const D: usize> Particles<D> {
             let mut k = keep.iter();
             v.retain(|_| *k.next().expect("one flag per particle"));
         }
-        retain(&mut self.id, keep);
-        retain(&mut self.kind, keep);
-        retain(&mut self.origin, keep);
-        retain(&mut self.mass, keep);
-        retain(&mut self.position, keep);
-        retain(&mut self.velocity, keep);
-        retain(&mut self.internal_energy, keep);
-        retain(&mut self.acceleration, keep);
-        retain(&mut self.energy_rate, keep);
-        retain(&mut self.density, keep);
-        retain(&mut self.density_long, keep);
-        retain(&mut self.temperature, keep);
-        retain(&mut self.pressure, keep);
-        retain(&mut self.pressure_over_rho2, keep);
-        retain(&mut self.stress_over_rho2, keep);
-        retain(&mut self.heat_flux_over_rho2, keep);
+        for_each_column!(self, v => retain(v, keep));
         self.n_owned = self.id.len();
     }
 
@@ -180,22 +222,7 @@ impl<const D: usize> Particles<D> {
                 *v = order.iter().map(|&k| v[k].clone()).collect();
             }
         }
-        permute(&mut self.id, order);
-        permute(&mut self.kind, order);
-        permute(&mut self.origin, order);
-        permute(&mut self.mass, order);
-        permute(&mut self.position, order);
-        permute(&mut self.velocity, order);
-        permute(&mut self.internal_energy, order);
-        permute(&mut self.acceleration, order);
-        permute(&mut self.energy_rate, order);
-        permute(&mut self.density, order);
-        permute(&mut self.density_long, order);
-        permute(&mut self.temperature, order);
-        permute(&mut self.pressure, order);
-        permute(&mut self.pressure_over_rho2, order);
-        permute(&mut self.stress_over_rho2, order);
-        permute(&mut self.heat_flux_over_rho2, order);
+        for_each_column!(self, v => permute(v, order));
     }
 
     /// Append a ghost: a read-only copy of another rank's particle. Its
