@@ -9,10 +9,20 @@ use super::SceneError;
 
 /// Model surface tension in reduced units, by (dimension, T, h).
 ///
-/// Provisional: (2, 0.4, 2.5) = 3.0 is the Laplace fit recorded in physics.md
-/// §12 for the reference code (drops of 400-900 particles, beta + core,
-/// thermostat). The validation issue measures ours and replaces this table.
-pub const SURFACE_TENSION_TABLE: &[(usize, f64, f64, f64)] = &[(2, 0.4, 2.5, 3.0)];
+/// Measured by the Laplace case of `scripts/validate.sh laplace` (docs/
+/// validation.md): 2D drops of 392-3196 particles relaxed at T with the
+/// beta viscosity and the anti-clumping core, centre pressure against 1/R,
+/// gamma = the slope (R^2 >= 0.97 for every entry). The reference code's
+/// fit recorded in physics.md §12 was 3.0 at (T 0.4, h 2.5); ours is 2.29.
+/// 3D has no entry yet: a 3D scene with `[units]` must give `units.model_surface_tension`.
+pub const SURFACE_TENSION_TABLE: &[(usize, f64, f64, f64)] = &[
+    (2, 0.3, 2.5, 2.99),
+    (2, 0.4, 2.5, 2.29),
+    (2, 0.5, 2.5, 1.67),
+    (2, 0.3, 3.0, 3.70),
+    (2, 0.4, 3.0, 2.94),
+    (2, 0.5, 3.0, 2.13),
+];
 
 /// Look the model's gamma up for this dimension, temperature and h.
 pub fn model_surface_tension(dimension: usize, temperature: f64, h: f64) -> Option<f64> {

@@ -1,0 +1,90 @@
+"""Laplace law (physics.md §11): centre pressure against 1/R for N = 400..3200.
+
+For each run the snapshots after the damped relaxation (steps >= 250 of the
+run) are averaged. R is the radius of a disk of the drop's area at its
+centre density, R = sqrt(N m / (pi rho_c)), with rho_c the mean density within
+R/2 of the centroid (two fixed-point passes); p_c is the mean vdW pressure
+(p_s - a rho^2, the snapshot column) within R/2. A straight-line fit
+p_c = p0 + gamma / R gives the surface tension gamma.
+"""
+import glob
+import json
+import os
+import re
+import sys
+
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from common import figure_path, fluid, read_snapshot, snapshots, verdict, write_results
+
+root = sys.argv[1]
+runs = {}
+for out in sorted(glob.glob(f"{root}/laplace/h*-T*-d*")):
+    if not os.path.isdir(out):
+        continue
+    m = re.search(r"h([\d.]+)-T([\d.]+)-d([\d.]+)$", out)
+    h, t, dia = (float(g) for g in m.groups())
+    samples = []
+    for path in snapshots(out):
+        s = read_snapshot(path)
+        if s["step"] < 250:
+            continue
+        x, rho, p = fluid(s)
+        c = x.mean(axis=0)
+        r = np.linalg.norm(x - c, axis=1)
+        radius = 0.5 * (r.max())
+        for _ in range(3):
+            rho_c = rho[r < 0.5 * radius].mean()
+            radius = np.sqrt(len(x) / (np.pi * rho_c))
+        inside = r < 0.5 * radius
+        samples.append((radius, p[inside].mean(), rho[inside].mean(), len(x)))
+    if samples:
+        a = np.array(samples)
+        runs.setdefault((h, t), []).append((a[:, 0].mean(), a[:, 1].mean(), a[:, 1].std(), a[:, 2].mean(), int(a[0, 3])))
+
+rows, table = [], {}
+fig, ax = plt.subplots(figsize=(6, 4.5))
+for (h, t), pts in sorted(runs.items()):
+    pts.sort()
+    R = np.array([p[0] for p in pts])
+    P = np.array([p[1] for p in pts])
+    inv = 1.0 / R
+    gamma, p0 = np.polyfit(inv, P, 1)
+    fit = p0 + gamma * inv
+    r2 = 1 - ((P - fit) ** 2).sum() / ((P - P.mean()) ** 2).sum()
+    table[(h, t)] = dict(gamma=gamma, p0=p0, r2=r2, n=[p[4] for p in pts], R=list(R), p=list(P), rho_c=[p[3] for p in pts])
+    line, = ax.plot(inv, P, "o", label=f"h {h}, T {t}: gamma {gamma:.2f}")
+    xs = np.linspace(0, inv.max() * 1.1, 20)
+    ax.plot(xs, p0 + gamma * xs, "-", color=line.get_color(), lw=0.8)
+    if (h, t) == (2.5, 0.4):
+        rows.append(dict(quantity="linear: R^2 of p_c against 1/R (h 2.5, T 0.4)", measured=f"{r2:.4f}", target="> 0.95", verdict=verdict(r2 > 0.95)))
+        small = P.max()
+        rows.append(dict(quantity="intercept p0 (h 2.5, T 0.4)", measured=f"{p0:.4f}", target="near 0 (here: below 10 % of the largest p_c)",
+                         verdict=verdict(abs(p0) < 0.1 * abs(small))))
+        rows.append(dict(quantity="gamma = slope (h 2.5, T 0.4)", measured=f"{gamma:.3f}", target="paper's fit 5 (no tolerance given)",
+                         verdict=verdict(gamma > 0) + (" (positive; differs from 5 by " + f"{100 * (gamma / 5 - 1):+.0f} %)")))
+ax.set_xlabel("1 / R")
+ax.set_ylabel("centre pressure p_c")
+ax.set_xlim(left=0)
+ax.legend(fontsize=7)
+ax.set_title("Laplace law: p_c = p0 + gamma / R")
+fig.tight_layout()
+fig.savefig(figure_path("laplace.png"), dpi=110)
+
+lines = ["| h | T | N | R | centre density | p_c |", "|---|---|---|---|---|---|"]
+for (h, t), v in sorted(table.items()):
+    for n, R, p, rc in zip(v["n"], v["R"], v["p"], v["rho_c"]):
+        lines.append(f"| {h} | {t} | {n} | {R:.2f} | {rc:.4f} | {p:.4f} |")
+fits = ["| h | T | gamma | p0 | R^2 |", "|---|---|---|---|---|"]
+for (h, t), v in sorted(table.items()):
+    fits.append(f"| {h} | {t} | {v['gamma']:.3f} | {v['p0']:.4f} | {v['r2']:.4f} |")
+json.dump({f"{h},{t}": v["gamma"] for (h, t), v in table.items()}, open(f"{root}/laplace/gamma.json", "w"), indent=1)
+text = ("`input/validate/laplace.toml`: a disk of N = 392, 812, 1604, 3208 particles (diameters 18.05-51.1 at spacing 0.8), "
+        "3000 steps of damped relaxation at T, then 1000 isothermal steps; snapshots at 250-1000 averaged. "
+        "R = sqrt(N/(pi rho_c)), p_c = mean vdW pressure within R/2. "
+        "These gamma(T, h) are the table the `[units]` mapping uses (`SURFACE_TENSION_TABLE`, `src/scene/units.rs`).\n\n"
+        "Fits:\n\n" + "\n".join(fits) + "\n\nRuns:\n\n" + "\n".join(lines))
+write_results(root, "laplace", "Laplace law and the surface tension table", rows, text, ["laplace.png"])
