@@ -56,9 +56,10 @@ case_laplace() {
 }
 
 case_coalescence() {
-  run coalescence/beta input/coalescence.toml
+  # Snapshots every time unit, for the elongation at t = 56.
+  run coalescence/beta input/coalescence.toml --set output.snapshot_every=100
   for eta in 0.0 0.03 0.1; do
-    run "coalescence/eta$eta" input/coalescence.toml --set "viscosity.shear=$eta"
+    run "coalescence/eta$eta" input/coalescence.toml --set output.snapshot_every=100 --set "viscosity.shear=$eta"
   done
   $py scripts/validate/coalescence.py "$root"
 }

@@ -1,0 +1,96 @@
+"""Coalescence (paper Table 1, physics.md §8 and §11): the kinetic-energy
+maxima of two tangent drops that merge and oscillate.
+
+The KE of the merging pair peaks twice per oscillation period (the drop
+passes through round with most speed). Peaks are the local maxima of KE (the
+diagnostics, every 0.1 time units) that are the largest within +-15 time
+units, so the small wiggles between them do not count.
+"""
+import json
+import os
+import sys
+
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from common import figure_path, fluid, load_csv, read_snapshot, snapshots, verdict, write_results
+
+TABLE1 = [32, 90, 146, 203, 258, 311, 364, 414, 464]
+WINDOW = 15.0
+
+root = sys.argv[1]
+
+
+def maxima(t, ke):
+    dt = t[1] - t[0]
+    w = max(1, int(round(WINDOW / dt)))
+    found = []
+    for k in range(1, len(t) - 1):
+        lo, hi = max(0, k - w), min(len(t), k + w + 1)
+        if ke[k] == ke[lo:hi].max() and k + w < len(t) and t[k] > 5.0:
+            found.append(t[k])
+    return found
+
+
+def elongation(out, at=56.0):
+    best = min(snapshots(out), key=lambda p: abs(read_snapshot(p)["time"] - at))
+    s = read_snapshot(best)
+    x, _, _ = fluid(s)
+    return (x[:, 0].max() - x[:, 0].min()) / (x[:, 1].max() - x[:, 1].min()), s["time"]
+
+
+gamma = json.load(open(f"{root}/laplace/gamma.json"))["2.5,0.4"] if os.path.exists(f"{root}/laplace/gamma.json") else None
+runs = [("beta", "beta = 1 only (physics.md §8)"), ("eta0.0", "eta = 0"), ("eta0.03", "eta = 0.03"), ("eta0.1", "eta = 0.1")]
+rows, lines = [], ["| run | KE maxima (time) | mean interval | elongation at t = 56 |", "|---|---|---|---|"]
+fig, ax = plt.subplots(figsize=(8, 4))
+results = {}
+for name, label in runs:
+    out = f"{root}/coalescence/{name}"
+    if not os.path.exists(f"{out}/diagnostics.csv"):
+        continue
+    d = load_csv(out)
+    t, ke = d["time"], d["kinetic_energy"]
+    peaks = maxima(t, ke)
+    intervals = np.diff(peaks)
+    e, te = elongation(out)
+    results[name] = (peaks, intervals, e)
+    ax.plot(t, ke, lw=0.8, label=label)
+    lines.append(f"| {label} | {', '.join(f'{p:.1f}' for p in peaks)} | {intervals.mean():.1f} | {e:.3f} (t = {te:.0f}) |")
+ax.set_xlabel("time")
+ax.set_ylabel("kinetic energy")
+for tt in TABLE1:
+    ax.axvline(tt, color="k", lw=0.3, ls=":")
+ax.legend(fontsize=8)
+ax.set_title("Coalescence: kinetic energy (dotted: paper Table 1 maxima)")
+fig.tight_layout()
+fig.savefig(figure_path("coalescence-ke.png"), dpi=110)
+
+if "beta" in results:
+    peaks, intervals, e = results["beta"]
+    for k, target in enumerate(TABLE1):
+        if k < len(peaks):
+            err = peaks[k] / target - 1
+            rows.append(dict(quantity=f"KE maximum {k + 1} (beta only)", measured=f"{peaks[k]:.1f}", target=f"{target} +-15 %", verdict=verdict(abs(err) <= 0.15) + f" ({100 * err:+.1f} %)"))
+        else:
+            rows.append(dict(quantity=f"KE maximum {k + 1} (beta only)", measured="not reached", target=f"{target}", verdict="**miss** (run too short)"))
+    mean = intervals.mean()
+    rows.append(dict(quantity="mean interval between maxima (beta only)", measured=f"{mean:.1f}", target="54 +-15 %", verdict=verdict(abs(mean / 54 - 1) <= 0.15) + f" ({100 * (mean / 54 - 1):+.1f} %)"))
+    rows.append(dict(quantity="elongation (x extent / y extent) at t = 56", measured=f"{e:.3f}", target="paper Fig. 4: elongated (no number given)", verdict="reported"))
+text = "`input/coalescence.toml`: two relaxed disks of 484 particles, tangent, energy mode (T starts at 0.4), beta = 1, anti-clumping, kappa = 1, dt 0.01, 50000 steps; the sweep adds `[viscosity] shear = eta`.\n\n" + "\n".join(lines)
+if gamma and "beta" in results:
+    n, rho = 968, 1.775
+    R = np.sqrt(n / (np.pi * rho))
+    t2 = 2 * np.pi * np.sqrt(rho * R ** 3 / (6 * gamma))
+    t3 = 2 * np.pi * np.sqrt(rho * R ** 3 / (8 * gamma))
+    text += (f"\n\n**What the formulas predict** (merged drop N = 968, rho 1.775, R = {R:.2f}, gamma = {gamma:.2f} from the Laplace case): "
+             f"KE peaks twice per period, so the interval is half the period. 2D (n = 2 mode of a cylinder, omega^2 = 6 gamma/(rho R^3)): "
+             f"interval {t2 / 2:.1f}. The 3D Rayleigh formula the paper uses (omega^2 = 8 gamma/(rho R^3)): interval {t3 / 2:.1f}. "
+             f"With the paper's gamma = 5 these become {t2 / 2 * np.sqrt(gamma / 5):.1f} and {t3 / 2 * np.sqrt(gamma / 5):.1f}.")
+    rows.append(dict(quantity="interval from the 2D formula with our gamma", measured=f"{t2 / 2:.1f}", target=f"measured {results['beta'][1].mean():.1f}",
+                     verdict=verdict(abs(results['beta'][1].mean() / (t2 / 2) - 1) <= 0.15) + f" ({100 * (results['beta'][1].mean() / (t2 / 2) - 1):+.1f} %)"))
+if len(results) > 1:
+    text += "\n\n**The eta sweep.** " + " ".join(
+        f"{name}: mean interval {r[1].mean():.1f}, {len(r[0])} maxima, last KE maximum at {r[0][-1]:.0f}." for name, r in results.items())
+write_results(root, "coalescence", "Coalescence (paper §3, Table 1)", rows, text, ["coalescence-ke.png"])
