@@ -9,7 +9,8 @@
 #   scripts/validate.sh laplace impact  some cases
 #   REUSE=1 scripts/validate.sh ...     analyse existing runs again
 #
-# Cases: formation laplace coalescence impact
+# Cases: formation laplace oscillation coalescence impact
+# (oscillation and coalescence use the gamma that laplace measures)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export HDF5_DIR="${HDF5_DIR:-/usr/lib/x86_64-linux-gnu/hdf5/mpich}"
@@ -55,6 +56,11 @@ case_laplace() {
   $py scripts/validate/laplace.py "$root"
 }
 
+case_oscillation() {
+  run oscillation/run input/validate/oscillation.toml
+  $py scripts/validate/oscillation.py "$root"
+}
+
 case_coalescence() {
   # Snapshots every time unit, for the elongation at t = 56.
   run coalescence/beta input/coalescence.toml --set output.snapshot_every=100
@@ -72,9 +78,9 @@ case_impact() {
 }
 
 cases=("$@")
-[ ${#cases[@]} -eq 0 ] && cases=(formation laplace coalescence impact)
+[ ${#cases[@]} -eq 0 ] && cases=(formation laplace oscillation coalescence impact)
 for c in "${cases[@]}"; do
-  declare -F "case_$c" >/dev/null || { echo "validate: unknown case '$c' (formation laplace coalescence impact)" >&2; exit 2; }
+  declare -F "case_$c" >/dev/null || { echo "validate: unknown case '$c' (formation laplace oscillation coalescence impact)" >&2; exit 2; }
   mkdir -p "$root/$c"
   "case_$c"
 done

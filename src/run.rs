@@ -644,6 +644,24 @@ fn relax_drop<const D: usize>(
     Ok(x.iter().map(|p| p - c).collect())
 }
 
+/// Stretch points about their centroid by `factor` along x and by
+/// factor^(-1/(D-1)) along the other axes: the area (2D) or volume (3D) is kept.
+fn stretched<const D: usize>(points: &[SVector<f64, D>], factor: f64) -> Vec<SVector<f64, D>> {
+    let c = centroid(points);
+    let across = factor.powf(-1.0 / (D as f64 - 1.0));
+    points
+        .iter()
+        .map(|p| {
+            let mut q = p - c;
+            q[0] *= factor;
+            for d in 1..D {
+                q[d] *= across;
+            }
+            c + q
+        })
+        .collect()
+}
+
 fn bounding_box<const D: usize>(points: &[SVector<f64, D>]) -> (SVector<f64, D>, SVector<f64, D>) {
     let mut lo = SVector::<f64, D>::repeat(f64::INFINITY);
     let mut hi = SVector::<f64, D>::repeat(f64::NEG_INFINITY);
@@ -682,6 +700,9 @@ pub fn initial_particles<const D: usize>(
                     done
                 }
             };
+        }
+        if drop.stretch != 1.0 {
+            points = stretched(&points, drop.stretch);
         }
         // Placement.
         let center = SVector::<f64, D>::from_iterator(drop.center.iter().copied());

@@ -847,6 +847,7 @@ fn fourfold_mode_of_square_and_disk() {
         velocity: None,
         place: Placement::Center,
         gap: None,
+        stretch: 1.0,
     };
     let disk_pts: Vec<[f64; 2]> = drop_lattice::<2>(&disk).iter().map(|x| [x[0], x[1]]).collect();
     let m_disk = fourfold_mode(&disk_pts);

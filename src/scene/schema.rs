@@ -335,6 +335,11 @@ pub struct Drop {
     pub place: Placement,
     /// Gap for `touch_previous` (default: spacing) and `on_wall` (default: the wall's range).
     pub gap: Option<f64>,
+    /// After relaxation, stretch the drop by this factor along x and shrink
+    /// it along the other axes so that its area (volume) is kept: a mode-2
+    /// deformation for oscillation studies (default 1: unchanged).
+    #[serde(default = "default_one")]
+    pub stretch: f64,
 }
 
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]

@@ -304,6 +304,13 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
             vector(&key("velocity"), v, d)?;
         }
         positive(&key("spacing"), drop.spacing)?;
+        if !(drop.stretch >= 0.5 && drop.stretch <= 2.0) {
+            return Err(err(
+                &key("stretch"),
+                format!("{} is outside [0.5, 2]", drop.stretch),
+                "a stretch factor between 0.5 and 2 (1: none)",
+            ));
+        }
         if let Some((lo, hi)) = window {
             if !(drop.spacing > lo && drop.spacing < hi) {
                 let rho = lattice_density(d, drop.spacing, m.h, m.mass);

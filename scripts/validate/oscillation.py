@@ -1,0 +1,80 @@
+"""Small-amplitude oscillation (physics.md §11): mode 2 of a 2D drop.
+
+q(t) = (<x^2> - <y^2>) / (<x^2> + <y^2>) about the centroid, from snapshots
+every time unit. Its extrema alternate in sign every half period; the period
+is twice the mean spacing of the extrema and the damping rate the slope of
+ln |q - q_mean| at the extrema. Targets: 2 pi sqrt(rho R^3 / (6 gamma)) with
+the Laplace gamma (10 %), and 4 nu / R^2 (25 %), nu = eta / rho.
+"""
+import json
+import os
+import sys
+
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from common import figure_path, fluid, read_snapshot, snapshots, verdict, write_results
+
+root = sys.argv[1]
+out = f"{root}/oscillation/run"
+ETA = 0.5
+t, q, radius, rho_c = [], [], [], []
+for path in snapshots(out):
+    s = read_snapshot(path)
+    x, rho, _ = fluid(s)
+    c = x.mean(axis=0)
+    dx = x - c
+    sx, sy = (dx[:, 0] ** 2).mean(), (dx[:, 1] ** 2).mean()
+    t.append(s["time"])
+    q.append((sx - sy) / (sx + sy))
+    r = np.linalg.norm(dx, axis=1)
+    R = 0.5 * r.max()
+    for _ in range(3):
+        rc = rho[r < 0.5 * R].mean()
+        R = np.sqrt(len(x) / (np.pi * rc))
+    radius.append(R)
+    rho_c.append(rc)
+t, q = np.array(t), np.array(q)
+R, rho = float(np.mean(radius)), float(np.mean(rho_c))
+mean = q[len(q) // 2:].mean()
+dev = q - mean
+# Extrema: sign changes of the discrete derivative, keeping one per half period.
+ext = [k for k in range(1, len(q) - 1) if (dev[k] - dev[k - 1]) * (dev[k + 1] - dev[k]) < 0 and abs(dev[k]) > 0.1 * abs(dev).max()]
+kept = []
+for k in ext:
+    if kept and np.sign(dev[k]) == np.sign(dev[kept[-1]]):
+        if abs(dev[k]) > abs(dev[kept[-1]]):
+            kept[-1] = k
+        continue
+    kept.append(k)
+gamma = json.load(open(f"{root}/laplace/gamma.json"))["2.5,0.4"]
+nu = ETA / rho
+period_theory = 2 * np.pi * np.sqrt(rho * R ** 3 / (6 * gamma))
+damping_theory = 4 * nu / R ** 2
+rows = []
+if len(kept) >= 3:
+    te = t[kept]
+    period = 2 * np.diff(te).mean()
+    slope = np.polyfit(te, np.log(np.abs(dev[kept])), 1)[0]
+    damping = -slope
+    e_p, e_d = period / period_theory - 1, damping / damping_theory - 1
+    rows.append(dict(quantity="mode-2 period", measured=f"{period:.1f}", target=f"{period_theory:.1f} +-10 % (2 pi sqrt(rho R^3/(6 gamma)), gamma {gamma:.2f}, R {R:.2f})",
+                     verdict=verdict(abs(e_p) <= 0.10) + f" ({100 * e_p:+.0f} %)"))
+    rows.append(dict(quantity="damping rate", measured=f"{damping:.2e}", target=f"{damping_theory:.2e} +-25 % (4 nu / R^2, nu = {nu:.3f})",
+                     verdict=verdict(abs(e_d) <= 0.25) + f" ({100 * e_d:+.0f} %)"))
+else:
+    rows.append(dict(quantity="mode-2 period", measured=f"{len(kept)} extrema found", target="at least 3", verdict="**miss**"))
+fig, ax = plt.subplots(figsize=(7, 3.5))
+ax.plot(t, q, lw=0.8)
+ax.plot(t[kept], q[kept], "o", ms=4)
+ax.set_xlabel("time")
+ax.set_ylabel("(<x^2> - <y^2>) / (<x^2> + <y^2>)")
+ax.set_title("Mode-2 oscillation of a stretched drop")
+fig.tight_layout()
+fig.savefig(figure_path("oscillation.png"), dpi=110)
+write_results(root, "oscillation", "Small-amplitude oscillation (mode 2)", rows,
+              f"`input/validate/oscillation.toml`: 1592 particles relaxed at T 0.4, stretched 10 % along x, shear viscosity eta = {ETA} "
+              f"(no beta term), 50000 steps of dt 0.01. R = {R:.2f} and centre density {rho:.4f} (mean over the run).",
+              ["oscillation.png"])
