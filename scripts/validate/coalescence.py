@@ -19,18 +19,23 @@ from common import figure_path, fluid, load_csv, read_snapshot, snapshots, verdi
 
 TABLE1 = [32, 90, 146, 203, 258, 311, 364, 414, 464]
 WINDOW = 15.0
+PROMINENCE = 1.2
 
 root = sys.argv[1]
 
 
 def maxima(t, ke):
+    """Maxima that are the largest within +-WINDOW and at least PROMINENCE
+    times the smallest KE within +-WINDOW (a ratio, since the oscillation
+    decays by orders of magnitude): jitter of the decayed drop does not count."""
     dt = t[1] - t[0]
     w = max(1, int(round(WINDOW / dt)))
     found = []
     for k in range(1, len(t) - 1):
         lo, hi = max(0, k - w), min(len(t), k + w + 1)
         if ke[k] == ke[lo:hi].max() and k + w < len(t) and t[k] > 5.0:
-            found.append(t[k])
+            if ke[k] >= PROMINENCE * ke[lo:hi].min():
+                found.append(t[k])
     return found
 
 
@@ -60,6 +65,7 @@ for name, label in runs:
     lines.append(f"| {label} | {', '.join(f'{p:.1f}' for p in peaks)} | {intervals.mean():.1f} | {e:.3f} (t = {te:.0f}) |")
 ax.set_xlabel("time")
 ax.set_ylabel("kinetic energy")
+ax.set_yscale("log")
 for tt in TABLE1:
     ax.axvline(tt, color="k", lw=0.3, ls=":")
 ax.legend(fontsize=8)
@@ -74,9 +80,12 @@ if "beta" in results:
             err = peaks[k] / target - 1
             rows.append(dict(quantity=f"KE maximum {k + 1} (beta only)", measured=f"{peaks[k]:.1f}", target=f"{target} +-15 %", verdict=verdict(abs(err) <= 0.15) + f" ({100 * err:+.1f} %)"))
         else:
-            rows.append(dict(quantity=f"KE maximum {k + 1} (beta only)", measured="not reached", target=f"{target}", verdict="**miss** (run too short)"))
+            rows.append(dict(quantity=f"KE maximum {k + 1} (beta only)", measured="none: the oscillation has decayed into the thermal jitter",
+                             target=f"{target}", verdict="**miss** (damped out after the last maximum found)"))
     mean = intervals.mean()
-    rows.append(dict(quantity="mean interval between maxima (beta only)", measured=f"{mean:.1f}", target="54 +-15 %", verdict=verdict(abs(mean / 54 - 1) <= 0.15) + f" ({100 * (mean / 54 - 1):+.1f} %)"))
+    rows.append(dict(quantity=f"mean interval between all {len(peaks)} maxima found (beta only)", measured=f"{mean:.1f}", target="54 +-15 %", verdict=verdict(abs(mean / 54 - 1) <= 0.15) + f" ({100 * (mean / 54 - 1):+.1f} %)"))
+    early = np.diff(peaks[:6]).mean()
+    rows.append(dict(quantity="mean interval of maxima 1-6 (KE well above the jitter, see the figure)", measured=f"{early:.1f}", target="54 +-15 %", verdict=verdict(abs(early / 54 - 1) <= 0.15) + f" ({100 * (early / 54 - 1):+.1f} %)"))
     rows.append(dict(quantity="elongation (x extent / y extent) at t = 56", measured=f"{e:.3f}", target="paper Fig. 4: elongated (no number given)", verdict="reported"))
 text = "`input/coalescence.toml`: two relaxed disks of 484 particles, tangent, energy mode (T starts at 0.4), beta = 1, anti-clumping, kappa = 1, dt 0.01, 50000 steps; the sweep adds `[viscosity] shear = eta`.\n\n" + "\n".join(lines)
 if gamma and "beta" in results:
@@ -88,8 +97,9 @@ if gamma and "beta" in results:
              f"KE peaks twice per period, so the interval is half the period. 2D (n = 2 mode of a cylinder, omega^2 = 6 gamma/(rho R^3)): "
              f"interval {t2 / 2:.1f}. The 3D Rayleigh formula the paper uses (omega^2 = 8 gamma/(rho R^3)): interval {t3 / 2:.1f}. "
              f"With the paper's gamma = 5 these become {t2 / 2 * np.sqrt(gamma / 5):.1f} and {t3 / 2 * np.sqrt(gamma / 5):.1f}.")
-    rows.append(dict(quantity="interval from the 2D formula with our gamma", measured=f"{t2 / 2:.1f}", target=f"measured {results['beta'][1].mean():.1f}",
-                     verdict=verdict(abs(results['beta'][1].mean() / (t2 / 2) - 1) <= 0.15) + f" ({100 * (results['beta'][1].mean() / (t2 / 2) - 1):+.1f} %)"))
+    early = np.diff(results["beta"][0][:6]).mean()
+    rows.append(dict(quantity="interval from the 2D formula with our gamma", measured=f"{t2 / 2:.1f}", target=f"measured (maxima 1-6) {early:.1f}",
+                     verdict=verdict(abs(early / (t2 / 2) - 1) <= 0.15) + f" (measured {100 * (early / (t2 / 2) - 1):+.1f} %)"))
 if len(results) > 1:
     text += "\n\n**The eta sweep.** " + " ".join(
         f"{name}: mean interval {r[1].mean():.1f}, {len(r[0])} maxima, last KE maximum at {r[0][-1]:.0f}." for name, r in results.items())
