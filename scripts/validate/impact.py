@@ -40,6 +40,9 @@ for name, dia in levels:
                  f"{'-' if spread is None else f'{spread[0]:.2f}, {spread[1]:.2f}'} | {ms(get('recoil (smallest spread before lift-off)'))} | "
                  f"{ms(get('lift-off'))} | {ms(get('rebound apex (centre of mass)'))} | {ms(get('second contact'))} | "
                  f"{'-' if second is None else f'{second[1]:.2f}'} |")
+    if err:
+        rows.append(dict(quantity=f"impact sequence, D {dia}", measured=ending, target="a run to 56 ms", verdict="**miss** (the run stopped)"))
+        continue
     if spread is not None:
         e = spread[0] / 8.4 - 1
         rows.append(dict(quantity=f"time of maximum spread, D {dia}", measured=f"{spread[0]:.2f} ms", target="8.4 ms +-15 %", verdict=verdict(abs(e) <= 0.15) + f" ({100 * e:+.0f} %)"))

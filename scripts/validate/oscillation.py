@@ -41,7 +41,7 @@ R, rho = float(np.mean(radius)), float(np.mean(rho_c))
 mean = q[len(q) // 2:].mean()
 dev = q - mean
 # Extrema: sign changes of the discrete derivative, keeping one per half period.
-ext = [k for k in range(1, len(q) - 1) if (dev[k] - dev[k - 1]) * (dev[k + 1] - dev[k]) < 0 and abs(dev[k]) > 0.1 * abs(dev).max()]
+ext = [k for k in range(1, len(q) - 1) if (dev[k] - dev[k - 1]) * (dev[k + 1] - dev[k]) < 0 and abs(dev[k]) > 0.02 * abs(dev).max()]
 kept = []
 for k in ext:
     if kept and np.sign(dev[k]) == np.sign(dev[kept[-1]]):
@@ -57,11 +57,16 @@ rows = []
 if len(kept) >= 3:
     te = t[kept]
     period = 2 * np.diff(te).mean()
-    slope = np.polyfit(te, np.log(np.abs(dev[kept])), 1)[0]
+    # The first swing (from the stretched start) is large and decays fast;
+    # the damping is fitted from the second extremum on.
+    slope = np.polyfit(te[1:], np.log(np.abs(dev[kept][1:])), 1)[0]
     damping = -slope
+    implied = (2 * np.pi / period) ** 2 * rho * R ** 3 / 6
     e_p, e_d = period / period_theory - 1, damping / damping_theory - 1
     rows.append(dict(quantity="mode-2 period", measured=f"{period:.1f}", target=f"{period_theory:.1f} +-10 % (2 pi sqrt(rho R^3/(6 gamma)), gamma {gamma:.2f}, R {R:.2f})",
                      verdict=verdict(abs(e_p) <= 0.10) + f" ({100 * e_p:+.0f} %)"))
+    rows.append(dict(quantity="gamma implied by the period (6 gamma = omega^2 rho R^3)", measured=f"{implied:.2f}", target=f"Laplace gamma {gamma:.2f}",
+                     verdict=verdict(abs(implied / gamma - 1) <= 0.2) + f" ({100 * (implied / gamma - 1):+.0f} %)"))
     rows.append(dict(quantity="damping rate", measured=f"{damping:.2e}", target=f"{damping_theory:.2e} +-25 % (4 nu / R^2, nu = {nu:.3f})",
                      verdict=verdict(abs(e_d) <= 0.25) + f" ({100 * e_d:+.0f} %)"))
 else:

@@ -25,6 +25,32 @@ for case in order:
     for f in r["figures"]:
         body += [f"![{f}](figures/validation/{f})", ""]
     bodies += body
-out += ["## Summary", ""] + summary + [""] + bodies
+discussion = """## What the numbers say (read with the tables below)
+
+- **Two surface tensions.** The Laplace case (static: centre pressure against 1/R) and the
+  mode-2 oscillation (dynamic: the period, through 6 gamma = omega^2 rho R^3) disagree by about a
+  factor of two; the oscillation's value is close to the paper's Laplace fit of 5. The
+  coalescence intervals agree with the 2D formula at the *Laplace* gamma, but that oscillation
+  has a large amplitude (aspect ratio about 2), where periods lengthen. Which gamma the `[units]`
+  mapping should use is open: the shipped table holds the Laplace values. Suspects: the centre
+  pressure is the particles' EOS pressure with the short density, while the attraction acts
+  through the long kernel (a mechanical pressure from the pair virial would settle it), and the
+  intercept p0 of the Laplace fit at h 2.5 is not zero.
+- **The impact.** At the paper's resolution (D 19.8, 484 particles) the drop reaches the density
+  pole within a few steps of contact (physics.md §12 records the same for the reference code).
+  At D 39.6 a particle ejected from the spreading film leaves the domain at about 20 ms. At
+  D 79.2 (7,668 particles) the time of maximum spread matches the paper's 8.4 ms and the drop
+  lifts off, but the rebound apex is late and there is no second contact within 56 ms.
+- The oscillation's damping is faster than 4 nu / R^2: the first swing from the stretched start
+  is not small, and the anti-clumping core and the lattice add dissipation the formula lacks.
+
+## Not covered yet
+
+The speed sweep (0.3, 0.65, 0.8 m/s), the viscosity sweep (1x-10x water), the static contact
+angle after settling, snapshot figures at the paper's times for coalescence, the wall-strength
+scan at each resolution, `docs/accuracy-cost.md` (resolution, h/spacing and dt against cost) and
+the convergence reruns (dt/2, one finer level) are not in this version of the script.
+"""
+out += ["## Summary", ""] + summary + ["", discussion] + bodies
 open(page, "w").write("\n".join(out) + "\n")
 print(f"written {page}")
