@@ -38,7 +38,7 @@ discussion = """## What the numbers say (read with the tables below)
   intercept p0 of the Laplace fit at h 2.5 is not zero.
 - **The impact.** At the paper's resolution (D 19.8, 484 particles) the drop reaches the density
   pole within a few steps of contact (physics.md §12 records the same for the reference code).
-  At D 39.6 a particle ejected from the spreading film leaves the domain at about 20 ms. At
+  At D 39.6 a particle ejected from the spreading film leaves the domain before 56 ms. At
   D 79.2 (7,668 particles) the time of maximum spread matches the paper's 8.4 ms and the drop
   lifts off, but the rebound apex is late and there is no second contact within 56 ms.
 - The oscillation's damping is faster than 4 nu / R^2: the first swing from the stretched start
