@@ -9,7 +9,7 @@
 #   scripts/validate.sh laplace impact  some cases
 #   REUSE=1 scripts/validate.sh ...     analyse existing runs again
 #
-# Cases: formation laplace oscillation coalescence impact
+# Cases: formation laplace oscillation coalescence impact sweeps
 # (oscillation and coalescence use the gamma that laplace measures)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -77,10 +77,22 @@ case_impact() {
   $py scripts/validate/impact.py "$root"
 }
 
+# Paper Fig. 15 and 16 at D 79.2 (0.8 m/s and 1x water are impact/d79.2).
+case_sweeps() {
+  [ -f "$root/impact/d79.2/diagnostics.csv" ] || run impact/d79.2 input/impact.toml --set drop.0.diameter=79.2
+  for u in 0.3 0.65; do
+    run "sweeps/speed$u" input/impact.toml --set "units.speed=\"$u m/s\""
+  done
+  for nu in 3 10; do
+    run "sweeps/nu$nu" input/impact.toml --set "units.kinematic_viscosity=\"$nu cSt\""
+  done
+  $py scripts/validate/sweeps.py "$root"
+}
+
 cases=("$@")
-[ ${#cases[@]} -eq 0 ] && cases=(formation laplace oscillation coalescence impact)
+[ ${#cases[@]} -eq 0 ] && cases=(formation laplace oscillation coalescence impact sweeps)
 for c in "${cases[@]}"; do
-  declare -F "case_$c" >/dev/null || { echo "validate: unknown case '$c' (formation laplace oscillation coalescence impact)" >&2; exit 2; }
+  declare -F "case_$c" >/dev/null || { echo "validate: unknown case '$c' (formation laplace oscillation coalescence impact sweeps)" >&2; exit 2; }
   mkdir -p "$root/$c"
   "case_$c"
 done
