@@ -41,6 +41,9 @@ discussion = """## What the numbers say (read with the tables below)
   At D 39.6 a particle ejected from the spreading film leaves the domain before 56 ms. At
   D 79.2 (7,668 particles) the time of maximum spread matches the paper's 8.4 ms and the drop
   lifts off, but the rebound apex is late and there is no second contact within 56 ms.
+- **The sweeps** (D 79.2) follow the paper where the rows say pass; where they say miss, the
+  spread's time grows with speed instead of shrinking, and 10x water reduces the spread by less
+  than the 10 % we read "clearly smaller" as. The sweep rows carry the numbers.
 - The oscillation's damping is faster than 4 nu / R^2: the first swing from the stretched start
   is not small, and the anti-clumping core and the lattice add dissipation the formula lacks.
 
