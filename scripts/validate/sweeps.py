@@ -54,7 +54,7 @@ if all(sp) and all(r["spread"] for r in sp):
     times = [r["spread"][0] for r in sp]
     rows.append(dict(quantity="larger speed, larger max spread (0.3 < 0.65 < 0.8 m/s)", measured=", ".join(f"{x:.2f} mm" for x in sizes), target="increasing", verdict=verdict(sizes[0] < sizes[1] < sizes[2])))
     rows.append(dict(quantity="larger speed, earlier max spread", measured=", ".join(f"{x:.2f} ms" for x in times), target="decreasing", verdict=verdict(times[0] > times[1] > times[2])))
-    rows.append(dict(quantity="lift-off at 0.65 and 0.8 m/s (and at 0.3?)", measured=", ".join("yes" if r["lifted"] else "no" for r in sp), target="-, yes, yes", verdict=verdict(sp[1]["lifted"] and sp[2]["lifted"])))
+    rows.append(dict(quantity="lift-off at 0.65 and 0.8 m/s, not at 0.3", measured=", ".join("yes" if r["lifted"] else "no" for r in sp), target="no, yes, yes", verdict=verdict(not sp[0]["lifted"] and sp[1]["lifted"] and sp[2]["lifted"])))
 nv = [res.get(("nu", v)) for v in (1, 3, 10)]
 if all(nv) and all(r["spread"] for r in nv):
     s1, s3, s10 = (r["spread"][1] for r in nv)
