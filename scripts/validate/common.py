@@ -52,3 +52,16 @@ def write_results(root, case, title, rows, text="", figures=()):
 def figure_path(name):
     os.makedirs(FIGURES, exist_ok=True)
     return os.path.join(FIGURES, name)
+
+
+def centre_radius(x, rho):
+    """Centroid distances r, and the radius R of a disk of the drop's area at
+    its centre density: R = sqrt(N m / (pi rho_c)), rho_c the mean density
+    within R/2 (three fixed-point passes, m = 1). Returns (r, R, rho_c)."""
+    c = x.mean(axis=0)
+    r = np.linalg.norm(x - c, axis=1)
+    radius = 0.5 * r.max()
+    for _ in range(3):
+        rho_c = rho[r < 0.5 * radius].mean()
+        radius = np.sqrt(len(x) / (np.pi * rho_c))
+    return r, radius, rho_c

@@ -18,7 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from common import figure_path, fluid, read_snapshot, snapshots, verdict, write_results
+from common import centre_radius, figure_path, fluid, read_snapshot, snapshots, verdict, write_results
 
 root = sys.argv[1]
 runs = {}
@@ -33,12 +33,7 @@ for out in sorted(glob.glob(f"{root}/laplace/h*-T*-d*")):
         if s["step"] < 250:
             continue
         x, rho, p = fluid(s)
-        c = x.mean(axis=0)
-        r = np.linalg.norm(x - c, axis=1)
-        radius = 0.5 * (r.max())
-        for _ in range(3):
-            rho_c = rho[r < 0.5 * radius].mean()
-            radius = np.sqrt(len(x) / (np.pi * rho_c))
+        r, radius, _ = centre_radius(x, rho)
         inside = r < 0.5 * radius
         samples.append((radius, p[inside].mean(), rho[inside].mean(), len(x)))
     if samples:

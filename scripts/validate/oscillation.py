@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from common import figure_path, fluid, read_snapshot, snapshots, verdict, write_results
+from common import centre_radius, figure_path, fluid, read_snapshot, snapshots, verdict, write_results
 
 root = sys.argv[1]
 out = f"{root}/oscillation/run"
@@ -29,11 +29,7 @@ for path in snapshots(out):
     sx, sy = (dx[:, 0] ** 2).mean(), (dx[:, 1] ** 2).mean()
     t.append(s["time"])
     q.append((sx - sy) / (sx + sy))
-    r = np.linalg.norm(dx, axis=1)
-    R = 0.5 * r.max()
-    for _ in range(3):
-        rc = rho[r < 0.5 * R].mean()
-        R = np.sqrt(len(x) / (np.pi * rc))
+    _, R, rc = centre_radius(x, rho)
     radius.append(R)
     rho_c.append(rc)
 t, q = np.array(t), np.array(q)
