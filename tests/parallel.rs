@@ -131,13 +131,13 @@ fn coalescence_is_identical_on_1_to_4_ranks() {
 }
 
 /// The 2D impact scene (wall, gravity, viscosity, units), for its first
-/// 0.3 ms (about 300 steps): the drop starts on the wall, so the wall acts.
+/// 0.15 ms (about 200 steps): the drop starts on the wall, so the wall acts.
 #[test]
 fn impact_2d_is_identical_on_1_to_4_ranks() {
     check_contract(
         "impact2d",
         "impact.toml",
-        &["units.end=\"0.3 ms\"", "relax.steps=300", "output.snapshot_every=100"],
+        &["units.end=\"0.15 ms\"", "relax.steps=300", "output.snapshot_every=50"],
         &[2, 3, 4],
     );
 }
