@@ -9,8 +9,9 @@
 #   scripts/validate.sh laplace impact  some cases
 #   REUSE=1 scripts/validate.sh ...     analyse existing runs again
 #
-# Cases: formation laplace oscillation coalescence impact sweeps
-# (oscillation and coalescence use the gamma that laplace measures)
+# Cases: formation laplace oscillation coalescence impact sweeps sessile walls
+# accuracy (oscillation, coalescence and accuracy use the gamma that laplace
+# measures; accuracy also writes docs/accuracy-cost.md)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export HDF5_DIR="${HDF5_DIR:-/usr/lib/x86_64-linux-gnu/hdf5/mpich}"
@@ -33,10 +34,15 @@ run() {
   if [ "$reuse" = 1 ] && [ -f "$out/diagnostics.csv" ]; then return 0; fi
   rm -rf "$out"
   echo "validate: $name" >&2
+  local started; started=$(date +%s.%N)
   if ! RUST_LOG=info mpirun -n "$ranks" "$bin" "$scene" --output "$out" "$@" > "$out.log" 2>&1; then
-    # A run that stops (exit 3) is a result too; the analysis reads its log.
+    # A run that stops (exit 3) or is refused (exit 2) is a result too; the
+    # analysis reads its log.
     grep -q '^error:' "$out.log" || { cat "$out.log" >&2; exit 1; }
   fi
+  # Wall-clock of the whole job (start-up and relaxation included) and the
+  # rank count, for the cost columns of docs/accuracy-cost.md.
+  echo "$(date +%s.%N) $started $ranks" | awk '{printf "{\"seconds\": %.2f, \"ranks\": %d}\n", $1 - $2, $3}' > "$out.cost.json"
 }
 
 case_formation() {
@@ -58,6 +64,13 @@ case_laplace() {
 
 case_oscillation() {
   run oscillation/run input/validate/oscillation.toml
+  # Two more radii: the period's scaling with R tells capillary (R^1.5) from
+  # elastic (R^1) restoring forces.
+  run oscillation/d25.5 input/validate/oscillation.toml --set drop.0.diameter=25.5 --set run.steps=40000
+  run oscillation/d51.1 input/validate/oscillation.toml --set drop.0.diameter=51.1 --set run.steps=70000
+  # A larger amplitude: a restoring force that yields (elastic at small
+  # strain) would lengthen the period towards the capillary one.
+  run oscillation/stretch1.3 input/validate/oscillation.toml --set drop.0.stretch=1.3
   $py scripts/validate/oscillation.py "$root"
 }
 
@@ -89,10 +102,65 @@ case_sweeps() {
   $py scripts/validate/sweeps.py "$root"
 }
 
+# The static contact angle: a drop set down on the wall at rest settles
+# under gravity (Bo of the 2.8 mm water drop). Static, so the viscosity only
+# sets how fast it settles: 100x water damps the oscillations within the run.
+case_sessile() {
+  for d in 39.6 56.0; do
+    run "sessile/d$d" input/impact.toml --set drop.0.diameter=$d --set 'units.speed="0.01 m/s"' \
+      --set 'units.kinematic_viscosity="100 cSt"' --set 'units.end="150 ms"' --set output.snapshot_every=2000
+  done
+  $py scripts/validate/sessile.py "$root"
+}
+
+# Wall strength at each resolution (physics.md §12 item 4), to 56 ms, and the
+# paper's literal scene (its wall c_r = 1.5 is refused; run anyway, it leaks).
+case_walls() {
+  for d in 19.8 39.6 79.2; do
+    for c in 10 30 100; do
+      if [ "$d-$c" = 79.2-30 ] && [ -f "$root/impact/d79.2/diagnostics.csv" ]; then continue; fi
+      run "walls/d$d-c$c" input/impact.toml --set drop.0.diameter=$d --set wall.strength=$c --set output.snapshot_every=1000000
+    done
+  done
+  run walls/paper input/impact-paper.toml
+  run walls/paper-warn input/impact-paper.toml --set wall.barrier_check=warn
+  $py scripts/validate/walls.py "$root"
+}
+
+# Accuracy against cost (docs/accuracy-cost.md) and the convergence reruns:
+# each run changes one setting of the shipped coalescence (reduced units) or
+# impact (to 15 ms, past the maximum spread) scene.
+case_accuracy() {
+  local quiet="--set output.snapshot_every=1000000"
+  for d in 14.0 19.8 28.0 39.6; do
+    # KE maximum 6 is near t = 300 at D 19.8 and needs 15 more to count; the
+    # period grows as D^1.5.
+    local end; end=$(awk -v d=$d 'BEGIN {printf "%.1f", 360 * (d / 19.8) ^ 1.5}')
+    run "accuracy/coal-d$d" input/coalescence.toml $quiet --set drop.0.diameter=$d --set drop.1.diameter=$d --set run.end_time=$end
+  done
+  local c19="input/coalescence.toml $quiet --set run.end_time=330"
+  run accuracy/coal-h3.0 $c19 --set material.h=3.0
+  run accuracy/coal-dt0.02 $c19 --set time.dt=0.02
+  run accuracy/coal-dt0.005 $c19 --set time.dt=0.005
+  run accuracy/coal-adaptive $c19 --set time.mode=adaptive
+  local i15=(input/impact.toml $quiet --set 'units.end="15 ms"')
+  for d in 19.8 39.6 56.0 79.2 112.0; do
+    # Larger drops take longer to relax (the sound crossing time grows with D).
+    local relax; relax=$(awk -v d=$d 'BEGIN {printf "%d", d > 79.2 ? 2000 * d / 79.2 : 2000}')
+    run "accuracy/imp-d$d" "${i15[@]}" --set drop.0.diameter=$d --set relax.steps=$relax
+  done
+  run accuracy/imp-h3.0 "${i15[@]}" --set material.h=3.0
+  run accuracy/imp-fixed0.05 "${i15[@]}" --set time.mode=fixed --set time.dt=0.05
+  run accuracy/imp-fixed0.025 "${i15[@]}" --set time.mode=fixed --set time.dt=0.025
+  run accuracy/imp-uncapped "${i15[@]}" --set time.dt_max=1.0
+  $py scripts/validate/accuracy.py "$root" docs/accuracy-cost.md
+}
+
 cases=("$@")
-[ ${#cases[@]} -eq 0 ] && cases=(formation laplace oscillation coalescence impact sweeps)
+all=(formation laplace oscillation coalescence impact sweeps sessile walls accuracy)
+[ ${#cases[@]} -eq 0 ] && cases=("${all[@]}")
 for c in "${cases[@]}"; do
-  declare -F "case_$c" >/dev/null || { echo "validate: unknown case '$c' (formation laplace oscillation coalescence impact sweeps)" >&2; exit 2; }
+  declare -F "case_$c" >/dev/null || { echo "validate: unknown case '$c' (${all[*]})" >&2; exit 2; }
   mkdir -p "$root/$c"
   "case_$c"
 done

@@ -2,9 +2,7 @@
 maxima of two tangent drops that merge and oscillate.
 
 The KE of the merging pair peaks twice per oscillation period (the drop
-passes through round with most speed). Peaks are the local maxima of KE (the
-diagnostics, every 0.1 time units) that are the largest within +-15 time
-units, so the small wiggles between them do not count.
+passes through round with most speed). Peaks: common.ke_maxima.
 """
 import json
 import os
@@ -15,28 +13,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from common import figure_path, fluid, load_csv, read_snapshot, snapshots, verdict, write_results
+from common import figure_path, fluid, ke_maxima as maxima, load_csv, read_snapshot, snapshots, verdict, write_results
 
 TABLE1 = [32, 90, 146, 203, 258, 311, 364, 414, 464]
-WINDOW = 15.0
-PROMINENCE = 1.2
 
 root = sys.argv[1]
-
-
-def maxima(t, ke):
-    """Maxima that are the largest within +-WINDOW and at least PROMINENCE
-    times the smallest KE within +-WINDOW (a ratio, since the oscillation
-    decays by orders of magnitude): jitter of the decayed drop does not count."""
-    dt = t[1] - t[0]
-    w = max(1, int(round(WINDOW / dt)))
-    found = []
-    for k in range(1, len(t) - 1):
-        lo, hi = max(0, k - w), min(len(t), k + w + 1)
-        if ke[k] == ke[lo:hi].max() and k + w < len(t) and t[k] > 5.0:
-            if ke[k] >= PROMINENCE * ke[lo:hi].min():
-                found.append(t[k])
-    return found
 
 
 def elongation(out, at=56.0):
@@ -103,4 +84,35 @@ if gamma and "beta" in results:
 if len(results) > 1:
     text += "\n\n**The eta sweep.** " + " ".join(
         f"{name}: mean interval {r[1].mean():.1f}, {len(r[0])} maxima, last KE maximum at {r[0][-1]:.0f}." for name, r in results.items())
-write_results(root, "coalescence", "Coalescence (paper §3, Table 1)", rows, text, ["coalescence-ke.png"])
+# Paper Fig. 4: the merging drops coloured by drop of origin.
+SNAP_TIMES = (0, 10, 30, 56, 90, 146, 250, 500)
+figures = ["coalescence-ke.png"]
+if os.path.exists(f"{root}/coalescence/beta/diagnostics.csv"):
+    paths = snapshots(f"{root}/coalescence/beta")
+    times = np.array([read_snapshot(p)["time"] for p in paths])
+    fig, axes = plt.subplots(2, 4, figsize=(13, 6.5), constrained_layout=True)
+    for ax, want in zip(axes.flat, SNAP_TIMES):
+        s = read_snapshot(paths[int(np.argmin(abs(times - want)))])
+        keep = s["kind"] == 0
+        x, origin = s["position"][keep], s["origin"][keep]
+        ax.scatter(x[:, 0], x[:, 1], c=np.where(origin == 0, "tab:blue", "tab:red"), s=2)
+        ax.set_xlim(-24, 24)
+        ax.set_ylim(-21, 21)
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {s['time']:.0f}")
+    fig.suptitle("Coalescence (beta only), coloured by drop of origin (paper Fig. 4)")
+    fig.savefig(figure_path("coalescence-snapshots.png"), dpi=80)
+    figures.append("coalescence-snapshots.png")
+    # How far particles of one drop entered the other by the last snapshot.
+    s = read_snapshot(paths[-1])
+    keep = s["kind"] == 0
+    x, origin = s["position"][keep], s["origin"][keep]
+    axis = x[origin == 1].mean(axis=0) - x[origin == 0].mean(axis=0)
+    axis /= np.linalg.norm(axis)
+    proj = (x - x.mean(axis=0)) @ axis
+    crossed = int(((origin == 0) & (proj > 2.0)).sum() + ((origin == 1) & (proj < -2.0)).sum())
+    text += (f"\n\n**Snapshots** (paper Fig. 4, coloured by drop of origin): at t = {s['time']:.0f}, {crossed} of {len(x)} "
+             "particles lie more than 2 length units inside the other drop's half (the paper describes the interface "
+             "blurring by diffusion). Here the particles carry no thermal motion (the temperature is a field of the "
+             "model, not particle jitter), so the two halves mix only by the flow itself.")
+write_results(root, "coalescence", "Coalescence (paper §3, Table 1)", rows, text, figures)

@@ -5,7 +5,8 @@ run) are averaged. R is the radius of a disk of the drop's area at its
 centre density, R = sqrt(N m / (pi rho_c)), with rho_c the mean density within
 R/2 of the centroid (two fixed-point passes); p_c is the mean vdW pressure
 (p_s - a rho^2, the snapshot column) within R/2. A straight-line fit
-p_c = p0 + gamma / R gives the surface tension gamma.
+p_c = p0 + gamma / R gives the surface tension gamma. A second, independent
+static measure: the excess free energy per unit perimeter (free_energy).
 """
 import glob
 import json
@@ -40,6 +41,47 @@ for out in sorted(glob.glob(f"{root}/laplace/h*-T*-d*")):
         a = np.array(samples)
         runs.setdefault((h, t), []).append((a[:, 0].mean(), a[:, 1].mean(), a[:, 1].std(), a[:, 2].mean(), int(a[0, 3])))
 
+A_VDW, B_VDW = 2.0, 0.5  # physics.md §3 (k = m = 1)
+
+
+def lucy(r, H):
+    q = np.clip(r / H, 0.0, 1.0)
+    return 5.0 / (np.pi * H * H) * (1 + 3 * q) * (1 - q) ** 3
+
+
+def free_energy(out, h, t):
+    """F = sum_i [T ln(rho_i / (1 - b rho_i)) - a rhoL_i] of a run's last
+    snapshot: the isothermal model's free energy (its pressure is
+    rho^2 dF/drho with the short density rho and the long one rhoL, kernel
+    H = 2h, computed here from the positions). The anti-clumping core's small
+    energy is left out."""
+    x, rho, _ = fluid(read_snapshot(snapshots(out)[-1]))
+    rho_long = np.zeros(len(x))
+    for i in range(0, len(x), 500):
+        r = np.linalg.norm(x[i:i + 500, None, :] - x[None, :, :], axis=2)
+        rho_long[i:i + 500] = lucy(r, 2 * h).sum(axis=1)
+    return len(x), float((t * np.log(rho / (1 - B_VDW * rho)) - A_VDW * rho_long).sum())
+
+
+energies = {}
+for out in sorted(glob.glob(f"{root}/laplace/h*-T*-d*")):
+    if os.path.isdir(out) and snapshots(out):
+        h, t, _ = (float(g) for g in re.search(r"h([\d.]+)-T([\d.]+)-d([\d.]+)$", out).groups())
+        energies.setdefault((h, t), []).append(free_energy(out, h, t))
+
+
+def surface_free_energy(h, t, rho_c):
+    """gamma from F(N) = f N + beta sqrt(N) + c: the perimeter of a disk of N
+    particles at density rho_c is 2 sqrt(pi N / rho_c), so gamma = beta / (2 sqrt(pi / rho_c))."""
+    pts = energies.get((h, t), [])
+    if len(pts) < 3:
+        return None
+    n = np.array([p[0] for p in pts], float)
+    f = np.array([p[1] for p in pts])
+    coef, *_ = np.linalg.lstsq(np.column_stack([n, np.sqrt(n), np.ones_like(n)]), f, rcond=None)
+    return coef[1] / (2 * np.sqrt(np.pi / rho_c))
+
+
 rows, table = [], {}
 fig, ax = plt.subplots(figsize=(6, 4.5))
 for (h, t), pts in sorted(runs.items()):
@@ -50,7 +92,8 @@ for (h, t), pts in sorted(runs.items()):
     gamma, p0 = np.polyfit(inv, P, 1)
     fit = p0 + gamma * inv
     r2 = 1 - ((P - fit) ** 2).sum() / ((P - P.mean()) ** 2).sum()
-    table[(h, t)] = dict(gamma=gamma, p0=p0, r2=r2, n=[p[4] for p in pts], R=list(R), p=list(P), rho_c=[p[3] for p in pts])
+    gamma_f = surface_free_energy(h, t, float(np.mean([p[3] for p in pts])))
+    table[(h, t)] = dict(gamma=gamma, p0=p0, r2=r2, n=[p[4] for p in pts], R=list(R), p=list(P), rho_c=[p[3] for p in pts], gamma_f=gamma_f)
     line, = ax.plot(inv, P, "o", label=f"h {h}, T {t}: gamma {gamma:.2f}")
     xs = np.linspace(0, inv.max() * 1.1, 20)
     ax.plot(xs, p0 + gamma * xs, "-", color=line.get_color(), lw=0.8)
@@ -59,6 +102,10 @@ for (h, t), pts in sorted(runs.items()):
         small = P.max()
         rows.append(dict(quantity="intercept p0 (h 2.5, T 0.4)", measured=f"{p0:.4f}", target="near 0 (here: below 10 % of the largest p_c)",
                          verdict=verdict(abs(p0) < 0.1 * abs(small))))
+        if gamma_f is not None:
+            rows.append(dict(quantity="gamma from the free energy F(N) (h 2.5, T 0.4; a second, independent static measure)",
+                             measured=f"{gamma_f:.3f}", target=f"Laplace gamma {gamma:.3f} +-20 %",
+                             verdict=verdict(abs(gamma_f / gamma - 1) <= 0.2) + f" ({100 * (gamma_f / gamma - 1):+.0f} %)"))
         rows.append(dict(quantity="gamma = slope (h 2.5, T 0.4)", measured=f"{gamma:.3f}", target="paper's fit 5 (no tolerance given)",
                          verdict=verdict(gamma > 0) + (" (positive; differs from 5 by " + f"{100 * (gamma / 5 - 1):+.0f} %)")))
 ax.set_xlabel("1 / R")
@@ -73,13 +120,16 @@ lines = ["| h | T | N | R | centre density | p_c |", "|---|---|---|---|---|---|"
 for (h, t), v in sorted(table.items()):
     for n, R, p, rc in zip(v["n"], v["R"], v["p"], v["rho_c"]):
         lines.append(f"| {h} | {t} | {n} | {R:.2f} | {rc:.4f} | {p:.4f} |")
-fits = ["| h | T | gamma | p0 | R^2 |", "|---|---|---|---|---|"]
+fits = ["| h | T | gamma (Laplace slope) | p0 | R^2 | gamma from F(N) |", "|---|---|---|---|---|---|"]
 for (h, t), v in sorted(table.items()):
-    fits.append(f"| {h} | {t} | {v['gamma']:.3f} | {v['p0']:.4f} | {v['r2']:.4f} |")
+    gf = "-" if v["gamma_f"] is None else f"{v['gamma_f']:.3f}"
+    fits.append(f"| {h} | {t} | {v['gamma']:.3f} | {v['p0']:.4f} | {v['r2']:.4f} | {gf} |")
 json.dump({f"{h},{t}": v["gamma"] for (h, t), v in table.items()}, open(f"{root}/laplace/gamma.json", "w"), indent=1)
 text = ("`input/validate/laplace.toml`: a disk of N = 392, 812, 1604, 3208 particles (diameters 18.05-51.1 at spacing 0.8), "
         "3000 steps of damped relaxation at T, then 1000 isothermal steps; snapshots at 250-1000 averaged. "
         "R = sqrt(N/(pi rho_c)), p_c = mean vdW pressure within R/2. "
-        "These gamma(T, h) are the table the `[units]` mapping uses (`SURFACE_TENSION_TABLE`, `src/scene/units.rs`).\n\n"
+        "gamma from F(N): the model's isothermal free energy F = sum [T ln(rho/(1 - b rho)) - a rhoL] of each run's last "
+        "snapshot, fitted as F = f N + beta sqrt(N) + c (`free_energy` in `scripts/validate/laplace.py`). "
+        "The Laplace gamma(T, h) are the table the `[units]` mapping uses (`SURFACE_TENSION_TABLE`, `src/scene/units.rs`).\n\n"
         "Fits:\n\n" + "\n".join(fits) + "\n\nRuns:\n\n" + "\n".join(lines))
 write_results(root, "laplace", "Laplace law and the surface tension table", rows, text, ["laplace.png"])

@@ -18,33 +18,39 @@ import numpy as np
 from common import centre_radius, figure_path, fluid, read_snapshot, snapshots, verdict, write_results
 
 root = sys.argv[1]
-out = f"{root}/oscillation/run"
 ETA = 0.5
-t, q, radius, rho_c = [], [], [], []
-for path in snapshots(out):
-    s = read_snapshot(path)
-    x, rho, _ = fluid(s)
-    c = x.mean(axis=0)
-    dx = x - c
-    sx, sy = (dx[:, 0] ** 2).mean(), (dx[:, 1] ** 2).mean()
-    t.append(s["time"])
-    q.append((sx - sy) / (sx + sy))
-    _, R, rc = centre_radius(x, rho)
-    radius.append(R)
-    rho_c.append(rc)
-t, q = np.array(t), np.array(q)
-R, rho = float(np.mean(radius)), float(np.mean(rho_c))
-mean = q[len(q) // 2:].mean()
-dev = q - mean
-# Extrema: sign changes of the discrete derivative, keeping one per half period.
-ext = [k for k in range(1, len(q) - 1) if (dev[k] - dev[k - 1]) * (dev[k + 1] - dev[k]) < 0 and abs(dev[k]) > 0.02 * abs(dev).max()]
-kept = []
-for k in ext:
-    if kept and np.sign(dev[k]) == np.sign(dev[kept[-1]]):
-        if abs(dev[k]) > abs(dev[kept[-1]]):
-            kept[-1] = k
-        continue
-    kept.append(k)
+
+
+def measure(out):
+    """q(t), its kept extrema, R and the centre density of one run."""
+    t, q, radius, rho_c = [], [], [], []
+    for path in snapshots(out):
+        s = read_snapshot(path)
+        x, rho, _ = fluid(s)
+        c = x.mean(axis=0)
+        dx = x - c
+        sx, sy = (dx[:, 0] ** 2).mean(), (dx[:, 1] ** 2).mean()
+        t.append(s["time"])
+        q.append((sx - sy) / (sx + sy))
+        _, R, rc = centre_radius(x, rho)
+        radius.append(R)
+        rho_c.append(rc)
+    t, q = np.array(t), np.array(q)
+    mean = q[len(q) // 2:].mean()
+    dev = q - mean
+    # Extrema: sign changes of the discrete derivative, keeping one per half period.
+    ext = [k for k in range(1, len(q) - 1) if (dev[k] - dev[k - 1]) * (dev[k + 1] - dev[k]) < 0 and abs(dev[k]) > 0.02 * abs(dev).max()]
+    kept = []
+    for k in ext:
+        if kept and np.sign(dev[k]) == np.sign(dev[kept[-1]]):
+            if abs(dev[k]) > abs(dev[kept[-1]]):
+                kept[-1] = k
+            continue
+        kept.append(k)
+    return t, q, dev, kept, float(np.mean(radius)), float(np.mean(rho_c))
+
+
+t, q, dev, kept, R, rho = measure(f"{root}/oscillation/run")
 gamma = json.load(open(f"{root}/laplace/gamma.json"))["2.5,0.4"]
 nu = ETA / rho
 period_theory = 2 * np.pi * np.sqrt(rho * R ** 3 / (6 * gamma))
@@ -67,6 +73,35 @@ if len(kept) >= 3:
                      verdict=verdict(abs(e_d) <= 0.25) + f" ({100 * e_d:+.0f} %)"))
 else:
     rows.append(dict(quantity="mode-2 period", measured=f"{len(kept)} extrema found", target="at least 3", verdict="**miss**"))
+# The period at three radii: capillary waves give T ~ R^1.5 at a fixed gamma.
+series = []
+for name in ("d25.5", "run", "d51.1"):
+    out = f"{root}/oscillation/{name}"
+    if not os.path.exists(f"{out}/diagnostics.csv"):
+        continue
+    tt, _, _, kk, RR, rr = measure(out)
+    if len(kk) >= 3:
+        P = 2 * np.diff(tt[kk]).mean()
+        series.append((RR, rr, P, (2 * np.pi / P) ** 2 * rr * RR ** 3 / 6, len(kk)))
+series_text = ""
+if len(series) >= 2:
+    Rs, Ps = np.array([s[0] for s in series]), np.array([s[2] for s in series])
+    exponent = np.polyfit(np.log(Rs), np.log(Ps), 1)[0]
+    rows.append(dict(quantity=f"period scaling T ~ R^x over R = {Rs.min():.1f}-{Rs.max():.1f}", measured=f"x = {exponent:.2f}",
+                     target="1.5 +-0.15 (capillary; elastic would be 1)", verdict=verdict(abs(exponent - 1.5) <= 0.15)))
+    series_text = ("\n\nThe period at three radii (same scene, drop diameter changed; the larger drop runs longer):\n\n"
+                   "| R | centre density | period | extrema used | gamma implied by the period |\n|---|---|---|---|---|\n" +
+                   "\n".join(f"| {a:.2f} | {b:.4f} | {c:.1f} | {e} | {d:.2f} |" for a, b, c, d, e in series))
+amp = f"{root}/oscillation/stretch1.3"
+if os.path.exists(f"{amp}/diagnostics.csv") and len(kept) >= 3:
+    ta, _, _, ka, Ra, ra = measure(amp)
+    if len(ka) >= 3:
+        Pa = 2 * np.diff(ta[ka]).mean()
+        P1 = 2 * np.diff(t[kept]).mean()
+        rows.append(dict(quantity="period at stretch 1.3 against stretch 1.1 (R 16.9)", measured=f"{Pa:.1f} against {P1:.1f} ({100 * (Pa / P1 - 1):+.0f} %)",
+                         target="reported (capillary theory: the same at small amplitude)", verdict="reported"))
+        series_text += (f"\n\nAt stretch 1.3 (a three times larger first swing) the period is {Pa:.1f} against {P1:.1f} at 1.1, "
+                        f"implied gamma {(2 * np.pi / Pa) ** 2 * ra * Ra ** 3 / 6:.2f}.")
 fig, ax = plt.subplots(figsize=(7, 3.5))
 ax.plot(t, q, lw=0.8)
 ax.plot(t[kept], q[kept], "o", ms=4)
@@ -77,5 +112,5 @@ fig.tight_layout()
 fig.savefig(figure_path("oscillation.png"), dpi=110)
 write_results(root, "oscillation", "Small-amplitude oscillation (mode 2)", rows,
               f"`input/validate/oscillation.toml`: 1592 particles relaxed at T 0.4, stretched 10 % along x, shear viscosity eta = {ETA} "
-              f"(no beta term), 50000 steps of dt 0.01. R = {R:.2f} and centre density {rho:.4f} (mean over the run).",
+              f"(no beta term), 50000 steps of dt 0.01. R = {R:.2f} and centre density {rho:.4f} (mean over the run)." + series_text,
               ["oscillation.png"])

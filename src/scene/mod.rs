@@ -150,6 +150,14 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Scene
             allowed,
         ));
     }
+    // The run's length is one of run.steps and run.end_time: setting one on
+    // the command line replaces the other the file may give.
+    if let ["run", length @ ("steps" | "end_time")] = segments.as_slice() {
+        let other = if *length == "steps" { "end_time" } else { "steps" };
+        if let Some(toml::Value::Table(run)) = table.get_mut("run") {
+            run.remove(other);
+        }
+    }
     let mut root = toml::Value::Table(std::mem::take(table));
     let result = set_path(&mut root, &segments, value, path, allowed);
     if let toml::Value::Table(t) = root {
@@ -202,4 +210,19 @@ fn set_path(
         }
     };
     set_path(child, rest, value, path, allowed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse;
+
+    const SCENE: &str = "dimension = 2\n[output]\ndir = \"out/x\"\n[run]\nsteps = 100\n[[drop]]\nshape = \"disk\"\ndiameter = 10.0\nspacing = 0.8\ncenter = [0.0, 0.0]\n";
+
+    #[test]
+    fn setting_the_end_time_replaces_the_step_count() {
+        let scene = parse(SCENE, &["run.end_time=2.5".to_string()]).unwrap();
+        assert_eq!((scene.run.steps, scene.run.end_time), (None, Some(2.5)));
+        let back = parse(SCENE, &["run.end_time=2.5".to_string(), "run.steps=7".to_string()]).unwrap();
+        assert_eq!((back.run.steps, back.run.end_time), (Some(7), None));
+    }
 }
