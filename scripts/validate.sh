@@ -146,7 +146,7 @@ case_accuracy() {
   local i15=(input/impact.toml $quiet --set 'units.end="15 ms"')
   for d in 19.8 39.6 56.0 79.2 112.0; do
     # Larger drops take longer to relax (the sound crossing time grows with D).
-    local relax; relax=$(awk -v d=$d 'BEGIN {printf "%d", d > 79.2 ? 2000 * d / 79.2 : 2000}')
+    local relax; relax=$(awk -v d=$d 'BEGIN {printf "%d", (d > 79.2 ? 2000 * d / 79.2 : 2000)}')
     run "accuracy/imp-d$d" "${i15[@]}" --set drop.0.diameter=$d --set relax.steps=$relax
   done
   run accuracy/imp-h3.0 "${i15[@]}" --set material.h=3.0

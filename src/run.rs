@@ -573,6 +573,45 @@ impl<'d, const D: usize> Simulation<'d, D> {
 /// without wall and gravity, fixed dt. Runs over all ranks of `domain` (each
 /// its slab of the drop) and returns, on every rank, the relaxed positions in
 /// id order, centred on the centroid.
+/// Scale lattice points about their centroid so that a lattice of spacing
+/// `spacing` (density m / spacing^D) has the liquid's density instead.
+fn scaled_to_density<const D: usize>(
+    points: &[SVector<f64, D>],
+    mass: f64,
+    spacing: f64,
+    rho_liquid: f64,
+) -> Vec<SVector<f64, D>> {
+    let factor = (mass / spacing.powi(D as i32) / rho_liquid).powf(1.0 / D as f64);
+    let c = centroid(points);
+    points.iter().map(|x| c + (x - c) * factor).collect()
+}
+
+/// The relaxed drop: positions (centred) and densities, in id order.
+struct RelaxedDrop<const D: usize> {
+    position: Vec<SVector<f64, D>>,
+    density: Vec<f64>,
+}
+
+impl<const D: usize> RelaxedDrop<D> {
+    /// Mean density within half the drop's largest centroid distance.
+    fn centre_density(&self) -> f64 {
+        let reach = self.position.iter().map(|x| x.norm()).fold(0.0, f64::max);
+        let inner: Vec<f64> = self
+            .position
+            .iter()
+            .zip(&self.density)
+            .filter(|(x, _)| x.norm() < 0.5 * reach)
+            .map(|(_, rho)| *rho)
+            .collect();
+        inner.iter().sum::<f64>() / inner.len().max(1) as f64
+    }
+}
+
+/// Relax one drop alone in vacuum (isothermal, damped). It starts from its
+/// lattice scaled to the liquid's density: a lattice at the paper's spacing
+/// 0.8 (density 1.56) is far below the liquid's (1.775 at T 0.4), and damped
+/// steps contract only its surface in any affordable number: a D 112 disk
+/// kept density 1.57 at its centre after 2,828 steps and imploded once placed.
 fn relax_drop<const D: usize>(
     scene: &Scene,
     physics: &Physics<D>,
@@ -580,7 +619,7 @@ fn relax_drop<const D: usize>(
     relax: &crate::scene::schema::Relax,
     drop_index: usize,
     domain: &Domain,
-) -> Result<Vec<SVector<f64, D>>, SceneError> {
+) -> Result<RelaxedDrop<D>, SceneError> {
     let mut vacuum = physics.clone();
     vacuum.wall = None;
     vacuum.gravity = None;
@@ -626,22 +665,26 @@ fn relax_drop<const D: usize>(
             ));
         }
     }
-    // Every rank needs the whole relaxed drop to place it: gather (id, x).
+    // Every rank needs the whole relaxed drop to place it: gather (id, x, rho).
     let p = &sim.particles;
-    let mut mine = Vec::with_capacity(p.n_owned * (D + 1));
+    let mut mine = Vec::with_capacity(p.n_owned * (D + 2));
     for i in 0..p.n_owned {
         mine.push(f64::from_bits(p.id[i]));
         mine.extend_from_slice(p.position[i].as_slice());
+        mine.push(p.density[i]);
     }
     let all = domain.all_gather_f64(&mine);
-    let mut records: Vec<&[f64]> = all.chunks_exact(D + 1).collect();
+    let mut records: Vec<&[f64]> = all.chunks_exact(D + 2).collect();
     records.sort_unstable_by_key(|r| r[0].to_bits());
     let x: Vec<SVector<f64, D>> = records
         .iter()
-        .map(|r| SVector::<f64, D>::from_column_slice(&r[1..]))
+        .map(|r| SVector::<f64, D>::from_column_slice(&r[1..=D]))
         .collect();
     let c = centroid(&x);
-    Ok(x.iter().map(|p| p - c).collect())
+    Ok(RelaxedDrop {
+        position: x.iter().map(|p| p - c).collect(),
+        density: records.iter().map(|r| r[D + 1]).collect(),
+    })
 }
 
 /// Stretch points about their centroid by `factor` along x and by
@@ -690,14 +733,26 @@ pub fn initial_particles<const D: usize>(
             points = match relaxed.get(&key) {
                 Some(done) => done.clone(),
                 None => {
-                    log::info!(
-                        "relaxing drop {k} ({} particles) for {} steps",
-                        points.len(),
-                        relax.steps
-                    );
-                    let done = relax_drop(scene, physics, points, relax, k, domain)?;
-                    relaxed.insert(key, done.clone());
-                    done
+                    let start = scaled_to_density(&points, scene.material.mass, drop.spacing, setup.rho_liquid);
+                    let done = relax_drop(scene, physics, start, relax, k, domain)?;
+                    let centre = done.centre_density();
+                    let max = done.density.iter().copied().fold(f64::MIN, f64::max);
+                    if domain.is_root() {
+                        log::info!(
+                            "drop {k} ({} particles) relaxed for {} steps from its lattice scaled to the liquid density {:.4}: centre density {centre:.4}, largest {max:.4}",
+                            points.len(),
+                            relax.steps,
+                            setup.rho_liquid
+                        );
+                        if (centre / setup.rho_liquid - 1.0).abs() > 0.02 {
+                            log::warn!(
+                                "drop {k}: the relaxed centre density {centre:.4} is more than 2 % from the liquid's {:.4}: raise relax.steps",
+                                setup.rho_liquid
+                            );
+                        }
+                    }
+                    relaxed.insert(key, done.position.clone());
+                    done.position
                 }
             };
         }

@@ -87,7 +87,7 @@ fn laplace_slope_is_positive_and_linear_at_three_radii() {
     );
     assert!(
         gamma > 1.0 && gamma < 4.0,
-        "gamma {gamma} (the full validation measures 2.29)"
+        "gamma {gamma} (the full validation measures 2.30)"
     );
     assert!(r2 > 0.95, "R^2 = {r2}");
 }

@@ -3,7 +3,7 @@ convergence reruns. Writes docs/accuracy-cost.md (argv[2]), its Pareto figure
 and out/validate/accuracy/results.json (convergence rows for validation.md).
 
 Each run of validate.sh's accuracy case changes one setting of a shipped scene:
-  coalescence (reduced units): the mean interval of KE maxima 1-6 (half the
+  coalescence (reduced units): the mean interval of KE maxima 1-4 (half the
     oscillation period), made dimensionless with the capillary time
     sqrt(rho R^3 / gamma(h)), gamma from the Laplace case, R the merged drop's
     radius at its final centre density;
@@ -55,6 +55,9 @@ IMPACT = [
     ("imp-uncapped", "adaptive, no cap", 79.2, 2.5, "adaptive, no cap"),
 ]
 REF_C, BASE_C, REF_I, BASE_I = "coal-d39.6", "coal-d19.8", "imp-d112.0", "imp-d79.2"
+# The first four KE maxima (two periods): later ones blur as the oscillation
+# decays into coupled modes, at a rate that differs with resolution.
+MAXIMA = 4
 
 
 def h_over_spacing(h, rho):
@@ -71,14 +74,21 @@ def coalescence(name, dia, h):
     if r["log_error"]:
         return r
     d = load_csv(out)
-    peaks = ke_maxima(d["time"], d["kinetic_energy"])
-    x, rho, _ = fluid(read_snapshot(snapshots(out)[-1]))
+    # The period grows as D^1.5: so do the window that singles out a maximum
+    # and the start-up time skipped (common.ke_maxima's 15 and 5 at D 19.8).
+    scale = (dia / 19.8) ** 1.5
+    peaks = ke_maxima(d["time"], d["kinetic_energy"], window=15.0 * scale, after=5.0 * scale)
+    last = read_snapshot(snapshots(out)[-1])
+    x, rho, _ = fluid(last)
     _, R, rho_c = centre_radius(x, rho)
+    # Energy mode: the surface energy freed by the merger heats the drop,
+    # more for a smaller drop (gamma falls as T rises).
+    r["t_end"] = float(last["temperature"][last["kind"] == 0].mean())
     gamma = gammas[f"{h:.1f},0.4"]
     r.update(peaks=peaks, R=R, rho=rho_c, gamma=gamma, spacing_ratio=h_over_spacing(h, rho_c),
              per_unit=cost["loop_seconds"] * cost["ranks"] / cost["end"])
-    if len(peaks) >= 6:
-        r["interval"] = float(np.diff(peaks[:6]).mean())
+    if len(peaks) >= MAXIMA:
+        r["interval"] = float(np.diff(peaks[:MAXIMA]).mean())
         r["dimensionless"] = r["interval"] / np.sqrt(rho_c * R ** 3 / gamma)
     return r
 
@@ -137,7 +147,7 @@ lines = ["# Accuracy against cost", "",
          "from that run on this machine (2 cores, `mpirun -n 2`; timings from one run each on a shared VM, so read them "
          "to about 10 %). Each row changes one setting of a shipped scene.", "",
          "- **Coalescence** (`input/coalescence.toml`, reduced units, energy mode, beta only): the mean interval of "
-         "kinetic-energy maxima 1-6 (half the mode-2 period), divided by the capillary time sqrt(rho R^3 / gamma(h)) "
+         "kinetic-energy maxima 1-4 (half the mode-2 period; later maxima blur as the oscillation decays), divided by the capillary time sqrt(rho R^3 / gamma(h)) "
          "with the Laplace gamma of that h (docs/validation.md) and the merged drop's R and centre density. The error is "
          f"against the finest drop ({REF_C}).",
          "- **Impact** (`input/impact.toml` to 15 ms, physical units through `[units]`: every row is the same 2.8 mm "
@@ -149,17 +159,17 @@ lines = ["# Accuracy against cost", "",
          "before relaxation); h / spacing uses the relaxed spacing rho^(-1/2); dt in reduced time units.", ""]
 
 lines += ["## Coalescence", "",
-          "| setting | fluid particles | D / 0.8 | h / spacing | dt | maxima 1-6 | mean interval | interval / t_cap | error | core-s per time unit | job wall-clock (s) |",
-          "|---|---|---|---|---|---|---|---|---|---|---|"]
+          "| setting | fluid particles | D / 0.8 | h / spacing | dt | KE maxima found | mean interval 1-4 | interval / t_cap | error | mean T at the end | core-s per time unit | job wall-clock (s) |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
 for r in coal.values():
     if stopped(r):
-        lines.append(f"| {r['what']} | {r.get('fluid') or '-'} | {r['dia'] / 0.8:.1f} | - | {r['dt']} | {stopped(r)[:120]} | - | - | - | - | {r.get('seconds') or '-'} |")
+        lines.append(f"| {r['what']} | {r.get('fluid') or '-'} | {r['dia'] / 0.8:.1f} | - | {r['dt']} | {stopped(r)[:120]} | - | - | - | - | - | {r.get('seconds') or '-'} |")
         continue
-    pk = ", ".join(f"{p:.0f}" for p in r["peaks"][:6])
+    pk = ", ".join(f"{p:.0f}" for p in r["peaks"])
     lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | {pk} | "
                  f"{r.get('interval', float('nan')):.1f} | {r.get('dimensionless', float('nan')):.4f} | "
-                 f"{'reference' if r['name'] == REF_C else pct(r.get('error'))} | {r['per_unit']:.3f} | {r['seconds']:.0f} |")
-lines += ["", f"The paper's Table 1 gives a mean interval of 54 at its resolution (our D 19.8 row)."]
+                 f"{'reference' if r['name'] == REF_C else pct(r.get('error'))} | {r['t_end']:.3f} | {r['per_unit']:.3f} | {r['seconds']:.0f} |")
+lines += ["", "The paper's Table 1 gives maxima 32, 90, 146, 203 (mean interval 57 over these four) at its resolution (our D 19.8 row)."]
 
 lines += ["", "## Impact (0.8 m/s, to 15 ms)", "",
           "| setting | fluid particles | D / 0.8 | h / spacing | dt | max spread (mm) | at (ms) | spread error | time error | core-s per ms | job wall-clock (s) |",

@@ -64,7 +64,7 @@ for a in (a1, a2):
 a1.set_title("Impact at 0.8 m/s (dotted: paper's max spread 8.4 ms; dashed: apex 29.4 ms)")
 fig.tight_layout()
 fig.savefig(figure_path("impact-spread-apex.png"), dpi=110)
-text = ("`input/impact.toml` (water, 2.8 mm, 0.8 m/s, units by We/Re/Bo with the measured gamma 2.29, wall strength 30) at three "
+text = ("`input/impact.toml` (water, 2.8 mm, 0.8 m/s, units by We/Re/Bo with the measured gamma 2.30, wall strength 30) at three "
         "drop diameters in lattice units, h = 2.5. Events from `diagnostics.csv` by `scripts/impact_events.py`: contact when the "
         "lowest attached particle is within the wall's core range, lift-off when it stays above it for 5 ms.\n\n" + "\n".join(lines) +
         "\n\nThe static contact angle (paper: 100.5 deg) needs a run that settles after the rebound, far beyond 56 ms: not measured yet.")

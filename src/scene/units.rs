@@ -13,15 +13,18 @@ use super::SceneError;
 /// validation.md): 2D drops of 392-3196 particles relaxed at T with the
 /// beta viscosity and the anti-clumping core, centre pressure against 1/R,
 /// gamma = the slope (R^2 >= 0.97 for every entry). The reference code's
-/// fit recorded in physics.md §12 was 3.0 at (T 0.4, h 2.5); ours is 2.29.
+/// fit recorded in physics.md §12 was 3.0 at (T 0.4, h 2.5); ours is 2.30.
+/// A second static measure, the excess free energy per perimeter, gives
+/// 2.61 there (docs/validation.md); the small-amplitude oscillation's
+/// period implies about 5 (the same page says why that one is not used).
 /// 3D has no entry yet: a 3D scene with `[units]` must give `units.model_surface_tension`.
 pub const SURFACE_TENSION_TABLE: &[(usize, f64, f64, f64)] = &[
-    (2, 0.3, 2.5, 2.99),
-    (2, 0.4, 2.5, 2.29),
-    (2, 0.5, 2.5, 1.67),
+    (2, 0.3, 2.5, 2.98),
+    (2, 0.4, 2.5, 2.30),
+    (2, 0.5, 2.5, 1.88),
     (2, 0.3, 3.0, 3.70),
     (2, 0.4, 3.0, 2.94),
-    (2, 0.5, 3.0, 2.13),
+    (2, 0.5, 3.0, 2.27),
 ];
 
 /// Look the model's gamma up for this dimension, temperature and h.
