@@ -17,3 +17,4 @@ pub mod particles;
 pub mod physics;
 pub mod run;
 pub mod scene;
+pub mod signals;

@@ -1,9 +1,10 @@
 //! Command line only: parse the arguments, start MPI, hand over to the driver.
 //!
-//!   dropmpi SCENE.toml [--set key.path=value]... [--output DIR]
+//!   dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT]
 //!   dropmpi check SCENE.toml [--set key.path=value]...
 //!
-//! Exit codes: 0 done, 1 output (I/O) error, 2 bad input, 3 the run became unstable.
+//! Exit codes: 0 done, 1 output (I/O) error, 2 bad input, 3 the run became
+//! unstable, 4 stopped on SIGTERM after writing a checkpoint.
 
 use dropmpi::domain::Domain;
 use dropmpi::run::{self, RunError};
@@ -11,13 +12,14 @@ use dropmpi::scene;
 use std::io::Write;
 use std::path::PathBuf;
 
-const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR]\n       dropmpi check SCENE.toml [--set key.path=value]...";
+const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT]\n       dropmpi check SCENE.toml [--set key.path=value]...";
 
 struct Args {
     check: bool,
     scene: String,
     overrides: Vec<String>,
     output: Option<String>,
+    restart: Option<String>,
 }
 
 fn parse_args(raw: &[String]) -> Result<Args, String> {
@@ -26,6 +28,7 @@ fn parse_args(raw: &[String]) -> Result<Args, String> {
         scene: String::new(),
         overrides: Vec::new(),
         output: None,
+        restart: None,
     };
     let mut rest = raw.iter();
     let mut positional = Vec::new();
@@ -35,6 +38,8 @@ fn parse_args(raw: &[String]) -> Result<Args, String> {
                 .overrides
                 .push(rest.next().ok_or("--set needs key.path=value")?.clone()),
             "--output" => args.output = Some(rest.next().ok_or("--output needs a directory")?.clone()),
+            "--restart" => args.restart = Some(rest.next().ok_or("--restart needs a checkpoint file")?.clone()),
+            s if s.starts_with("--restart=") => args.restart = Some(s["--restart=".len()..].to_string()),
             s if s.starts_with("--set=") => args.overrides.push(s["--set=".len()..].to_string()),
             s if s.starts_with("--output=") => args.output = Some(s["--output=".len()..].to_string()),
             s if s.starts_with('-') => return Err(format!("unknown option '{s}'")),
@@ -109,7 +114,21 @@ fn real_main(domain: &Domain, raw: &[String]) -> i32 {
         };
     }
     let output = PathBuf::from(args.output.clone().unwrap_or_else(|| setup.scene.output.dir.clone()));
-    match run::run_scene(&setup, domain, &output) {
+    let restart = args.restart.as_ref().map(PathBuf::from);
+    let outcome = run::run_scene(&setup, domain, &output, restart.as_deref());
+    // The outcome also as a file: a job script cannot always trust mpirun's
+    // exit code (MPICH's mpirun, itself given SIGTERM, may exit 0 after its
+    // ranks exited 4). Written only where the run wrote its output.
+    let status = match &outcome {
+        Ok(_) => Some("0 finished".to_string()),
+        Err(RunError::Unstable(m)) => Some(format!("3 unstable: {m}")),
+        Err(RunError::Stopped(m)) => Some(format!("4 {m}")),
+        _ => None,
+    };
+    if let (Some(text), true) = (status, domain.is_root()) {
+        let _ = std::fs::write(output.join("run-status"), text + "\n");
+    }
+    match outcome {
         Ok(_) => 0,
         Err(RunError::Scene(e)) => {
             report(e.in_file(&args.scene).to_string());
@@ -118,6 +137,10 @@ fn real_main(domain: &Domain, raw: &[String]) -> i32 {
         Err(RunError::Unstable(m)) => {
             report(format!("{}: {m}", args.scene));
             3
+        }
+        Err(RunError::Stopped(m)) => {
+            report(m);
+            4
         }
         Err(RunError::Io(m)) => {
             // Every rank agreed on this failure (Domain::agree), so all of

@@ -263,6 +263,7 @@ pub fn build<const D: usize>(particles: &Particles<D>, cutoffs: &Cutoffs, origin
                                 }
                             }
                         }
+                        Kind::Excluded => {}
                     }
                 }
             }

@@ -12,6 +12,9 @@ use nalgebra::{SMatrix, SVector};
 pub enum Kind {
     Fluid = 0,
     Wall = 1,
+    /// A fluid particle that left the domain box with `domain.escape =
+    /// "exclude"`: frozen where it left, it interacts with nothing.
+    Excluded = 2,
 }
 
 /// Apply `$body` to every per-particle column (`$v` is `&mut Vec<_>` of

@@ -7,8 +7,10 @@ use crate::domain::exchange::Decomposition;
 use crate::domain::slabs::{imbalance, Slabs, WorkHistogram};
 use crate::domain::Domain;
 use crate::integrate;
+use crate::io::checkpoint;
 use crate::io::csv::CsvWriter;
 use crate::io::snapshot::{self, SnapshotMeta};
+use crate::io::xdmf;
 use crate::kernel::Lucy;
 use crate::neighbors::{self, NeighborList};
 use crate::particles::{Kind, OwnedState, Particles};
@@ -24,10 +26,11 @@ use crate::physics::viscosity::Viscosity;
 use crate::physics::wall::Wall;
 use crate::physics::{CaloricDensity, Physics};
 use crate::scene::init::{centroid, drop_lattice, extent};
-use crate::scene::schema::{BarrierCheck, CaloricDensityChoice, Placement, Scene, TimeStepMode};
+use crate::scene::schema::{BarrierCheck, CaloricDensityChoice, Escape, Placement, Scene, TimeStepMode};
 use crate::scene::validate::Setup;
 use crate::scene::wall::{wall_barrier, wall_bottom, wall_particles};
 use crate::scene::SceneError;
+use crate::signals;
 use nalgebra::SVector;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -42,6 +45,8 @@ pub enum RunError {
     Unstable(String),
     /// Output could not be written (exit 1).
     Io(String),
+    /// Stopped on SIGTERM after writing a checkpoint (exit 4).
+    Stopped(String),
 }
 
 /// Where the wall is, for the behind-the-wall check.
@@ -136,6 +141,11 @@ pub struct Simulation<'d, const D: usize> {
     /// Fluid particles must stay inside [box_min, box_max].
     pub box_min: SVector<f64, D>,
     pub box_max: SVector<f64, D>,
+    /// `domain.escape = "exclude"`: fluid particles leaving the box are
+    /// excluded (`Kind::Excluded`) instead of stopping the run.
+    pub exclude_escaped: bool,
+    /// Particles this rank excluded so far.
+    pub excluded: u64,
     /// The wall's bottom row height and lateral extent: a fluid particle below
     /// that row and above the wall's footprint is behind the wall. (Past the
     /// wall's end a particle may fall freely; the domain box then bounds it.)
@@ -166,6 +176,11 @@ pub struct Simulation<'d, const D: usize> {
     half_energy: Vec<f64>,
     /// This rank's first bad particle after the last step (`close_step`).
     pub failure: Option<StateFailure>,
+    /// This rank's requests for the end-of-step reduction: [checkpoint by
+    /// the wall clock (root decides), SIGUSR1, SIGTERM] as 0/1.
+    pub local_requests: [f64; 3],
+    /// The same after the reduction: did any rank ask?
+    pub requests: [bool; 3],
     /// Did any rank find a bad particle after the last step?
     pub failed_somewhere: bool,
 }
@@ -207,6 +222,8 @@ pub struct PassTimers {
     pub density_pass: f64,
     pub heat_flux_pass: f64,
     pub force_pass: f64,
+    /// Snapshots, diagnostics rows and checkpoints.
+    pub output: f64,
 }
 
 impl PassTimers {
@@ -223,6 +240,7 @@ impl PassTimers {
             ("pass 1 (densities)", self.density_pass),
             ("pass 2 (heat flux)", self.heat_flux_pass),
             ("pass 3 (forces)", self.force_pass),
+            ("output (snapshots, diagnostics, checkpoints)", self.output),
         ];
         let rest = total - parts.iter().map(|p| p.1).sum::<f64>();
         let mut text: Vec<String> = parts
@@ -231,7 +249,7 @@ impl PassTimers {
             .map(|(name, t)| format!("{name} {:.1}%", 100.0 * t / total.max(1e-12)))
             .collect();
         text.push(format!(
-            "integration and output {:.1}%",
+            "integration and the rest {:.1}%",
             100.0 * rest.max(0.0) / total.max(1e-12)
         ));
         text.join("; ")
@@ -287,6 +305,8 @@ impl<'d, const D: usize> Simulation<'d, D> {
             origin: box_min,
             box_min,
             box_max,
+            exclude_escaped: false,
+            excluded: 0,
             wall_bottom,
             density_limit: 0.99,
             time: 0.0,
@@ -305,6 +325,8 @@ impl<'d, const D: usize> Simulation<'d, D> {
             half_velocity: Vec::new(),
             half_energy: Vec::new(),
             failure: None,
+            local_requests: [0.0; 3],
+            requests: [false; 3],
             failed_somewhere: false,
         };
         sim.migrate();
@@ -401,13 +423,21 @@ impl<'d, const D: usize> Simulation<'d, D> {
             }
         }
         // NaN positions count as "moved": rebuild, and the state check reports them.
-        let moved = if moved2.is_nan() { f64::INFINITY } else { moved2.sqrt() };
+        let mut moved = if moved2.is_nan() { f64::INFINITY } else { moved2.sqrt() };
+        // Excluding a particle changes the lists: every rank rebuilds next.
+        if self.exclude_escaped && self.exclude_escapees() {
+            moved = f64::INFINITY;
+        }
         self.failure = self.check_state();
-        let [c, v, a, rho, moved, failed] = {
+        let [c, v, a, rho, moved, failed, timer, usr1, term] = {
             let e = extremes.to_maxima();
             let flag = if self.failure.is_some() { 1.0 } else { 0.0 };
-            self.domain.global_max_array([e[0], e[1], e[2], e[3], moved, flag])
+            let [r0, r1, r2] = self.local_requests;
+            self.domain
+                .global_max_array([e[0], e[1], e[2], e[3], moved, flag, r0, r1, r2])
         };
+        self.requests = [timer > 0.0, usr1 > 0.0, term > 0.0];
+        self.local_requests = [0.0; 3];
         let global = integrate::StateExtremes::from_maxima([c, v, a, rho]);
         if self.adaptive {
             let limit = integrate::step_limit(&global, &self.physics, self.cfl).min(self.dt_max);
@@ -416,6 +446,50 @@ impl<'d, const D: usize> Simulation<'d, D> {
         self.failed_somewhere = failed > 0.0;
         let reach = moved + self.dt * (v + 0.5 * self.dt * a);
         self.rebuild_next = self.layout.skin <= 0.0 || !(reach < 0.5 * self.layout.skin);
+    }
+
+    /// Exclude this rank's fluid particles that have left the domain box:
+    /// frozen where they are, they interact with nothing from the next
+    /// (rebuilt) list on. A decision on each particle's own state alone, so
+    /// the same on every rank count. Returns whether any was excluded.
+    fn exclude_escapees(&mut self) -> bool {
+        let p = &mut self.particles;
+        let mut any = false;
+        for i in 0..p.n_owned {
+            let x = p.position[i];
+            if p.kind[i] != Kind::Fluid || x.iter().any(|c| c.is_nan()) {
+                continue;
+            }
+            if (0..D).any(|d| x[d] < self.box_min[d] || x[d] > self.box_max[d]) {
+                log::warn!(
+                    "step {}: particle {} left the domain at {:?} with speed {:.4}: excluded from the run (domain.escape = \"exclude\")",
+                    self.step,
+                    p.id[i],
+                    x.as_slice(),
+                    p.velocity[i].norm()
+                );
+                p.kind[i] = Kind::Excluded;
+                p.velocity[i] = SVector::zeros();
+                p.acceleration[i] = SVector::zeros();
+                p.energy_rate[i] = 0.0;
+                self.excluded += 1;
+                any = true;
+            }
+        }
+        any
+    }
+
+    /// Will the next step rebuild the neighbour lists? Then a checkpoint
+    /// taken now restarts bit for bit: the restart builds its lists from
+    /// the same positions (after the next drift) as this run does.
+    pub fn next_step_rebuilds(&self) -> bool {
+        self.rebuild_next || self.rebalance_due()
+    }
+
+    /// Make the next step rebuild (a checkpoint is due and no rebuild is
+    /// coming: with `rebalance_every = 0` a drop at rest may never rebuild).
+    pub fn force_rebuild_next(&mut self) {
+        self.rebuild_next = true;
     }
 
     /// Is the step about to be taken a rebalance step? The list is rebuilt
@@ -879,10 +953,15 @@ pub struct RunSummary {
 }
 
 /// Run a validated scene to its end in this domain, writing to `output_dir`.
-pub fn run_scene(setup: &Setup, domain: &Domain, output_dir: &Path) -> Result<RunSummary, RunError> {
+pub fn run_scene(
+    setup: &Setup,
+    domain: &Domain,
+    output_dir: &Path,
+    restart: Option<&Path>,
+) -> Result<RunSummary, RunError> {
     match setup.scene.dimension {
-        2 => run_dimension::<2>(setup, domain, output_dir),
-        3 => run_dimension::<3>(setup, domain, output_dir),
+        2 => run_dimension::<2>(setup, domain, output_dir, restart),
+        3 => run_dimension::<3>(setup, domain, output_dir, restart),
         d => Err(RunError::Scene(SceneError::new(
             "dimension",
             &format!("{d} is not supported"),
@@ -929,8 +1008,34 @@ fn diagnostics_row<const D: usize>(
     row
 }
 
-fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Path) -> Result<RunSummary, RunError> {
+/// The scene's fingerprint for checkpoints (checkpoint::physics_fingerprint).
+fn scene_fingerprint(scene: &Scene) -> String {
+    match toml::Value::try_from(scene) {
+        Ok(toml::Value::Table(t)) => checkpoint::physics_fingerprint(&t),
+        _ => String::new(),
+    }
+}
+
+fn run_dimension<const D: usize>(
+    setup: &Setup,
+    domain: &Domain,
+    output_dir: &Path,
+    restart_from: Option<&Path>,
+) -> Result<RunSummary, RunError> {
     let scene = &setup.scene;
+    let fingerprint = scene_fingerprint(scene);
+    // A restart reads its checkpoint on every rank; every rank reaches the
+    // same verdict on the same file, so the message is the same everywhere.
+    let restart = match restart_from {
+        Some(path) => Some(checkpoint::read_checkpoint::<D>(path, &fingerprint).map_err(|m| {
+            RunError::Scene(SceneError::new(
+                "--restart",
+                &m,
+                "a complete checkpoint.h5 written by this scene",
+            ))
+        })?),
+        None => None,
+    };
     let physics = build_physics::<D>(scene, setup.rho_liquid);
     if domain.is_root() {
         log::info!(
@@ -964,16 +1069,35 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             );
         }
     }
-    // Every rank builds the same initial state; Simulation::new keeps its slab.
-    let all = initial_particles::<D>(setup, &physics, domain).map_err(RunError::Scene)?;
+    // Every rank builds the same initial state (or reads the same
+    // checkpoint); Simulation::new keeps its slab.
+    let all = match &restart {
+        Some(r) => {
+            if domain.is_root() {
+                log::info!(
+                    "restarting from {} at step {}, t = {} ({} particles)",
+                    restart_from.map(|p| p.display().to_string()).unwrap_or_default(),
+                    r.clock.step,
+                    r.clock.time,
+                    r.particles.len()
+                );
+            }
+            r.particles.clone()
+        }
+        None => initial_particles::<D>(setup, &physics, domain).map_err(RunError::Scene)?,
+    };
     let positions: Vec<SVector<f64, D>> = all.position.clone();
     let (lo, hi) = bounding_box(&positions);
-    let (box_min, box_max) = match &scene.domain {
-        Some(b) => (
+    let (box_min, box_max) = match (&restart, &scene.domain) {
+        (Some(r), _) => (
+            SVector::from_column_slice(&r.clock.box_min),
+            SVector::from_column_slice(&r.clock.box_max),
+        ),
+        (None, Some(b)) => (
             SVector::from_iterator(b.min.iter().copied()),
             SVector::from_iterator(b.max.iter().copied()),
         ),
-        None => {
+        (None, None) => {
             let pad = SVector::<f64, D>::repeat((10.0 * physics.cutoffs().max()).max((hi - lo).max()));
             (lo - pad, hi + pad)
         }
@@ -1006,8 +1130,9 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
         Layout::from_scene(scene),
     );
     sim.density_limit = scene.run.density_limit;
+    sim.exclude_escaped = scene.domain.as_ref().is_some_and(|b| b.escape == Escape::Exclude);
     // Energy mode starts from u = c_v T0 - a rho* of the initial density.
-    if sim.physics.energy_mode() {
+    if sim.physics.energy_mode() && restart.is_none() {
         for i in 0..sim.particles.n_owned {
             if sim.particles.is_fluid(i) {
                 let rho_star = match sim.physics.caloric_density {
@@ -1021,8 +1146,27 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
         // The first step limit was taken while u was not yet set: take it again.
         sim.dt = scene.time.dt;
     }
+    if let Some(r) = &restart {
+        // The first kick uses the checkpoint's forces, not the ones just
+        // evaluated with lists built here (their order differs from the
+        // original run's, and so may the last bits).
+        let p = &mut sim.particles;
+        for i in 0..p.n_owned {
+            let k = p.id[i] as usize;
+            p.acceleration[i] = r.particles.acceleration[k];
+            p.energy_rate[i] = r.particles.energy_rate[k];
+        }
+        sim.time = r.clock.time;
+        sim.step = r.clock.step;
+    }
     // The state checks again, now with the scene's density limit and u.
     sim.close_step(true);
+    if let Some(r) = &restart {
+        // As the original run after this step: its dt, and lists rebuilt next.
+        sim.dt = r.clock.dt;
+        sim.force_rebuild_next();
+    }
+    let (start_step, start_time) = (sim.step, sim.time);
     // Every rank takes the same branch with the same message.
     if let Some(what) = shared_failure(&sim, false) {
         return Err(RunError::Scene(SceneError::new(
@@ -1059,6 +1203,11 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
         length_unit_m: setup.units.map(|u| u.length),
         time_unit_s: setup.units.map(|u| u.time),
     };
+    // The XDMF time series (rank 0 writes it; a restart continues it).
+    let series = std::cell::RefCell::new(match &restart {
+        Some(_) if domain.is_root() => xdmf::Series::resume(&snapshots),
+        _ => xdmf::Series::default(),
+    });
     let write_snap = |sim: &Simulation<D>| -> Result<(), RunError> {
         let path = snapshots.join(format!("snap_{:08}.h5", sim.step));
         agreed(snapshot::write_snapshot(
@@ -1067,7 +1216,15 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             &sim.particles,
             &sim.physics,
             &meta(sim),
-        ))
+        ))?;
+        let sidecar = if domain.is_root() {
+            series
+                .borrow_mut()
+                .add(&snapshots, sim.step, n_total as usize, D, sim.time)
+        } else {
+            Ok(())
+        };
+        agreed(sidecar)
     };
     let write_row = |sim: &Simulation<D>, csv: &mut CsvWriter| -> Result<Diagnostics, RunError> {
         let d = diagnostics::measure(domain, &sim.particles, &sim.physics, &sim.neighbors, wall_top);
@@ -1086,13 +1243,60 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             .map(|c| c.0.to_string())
             .collect()
     };
-    let created =
-        CsvWriter::create(&csv_path, &header, domain.is_root()).map_err(|e| format!("{}: {e}", csv_path.display()));
+    let created = match &restart {
+        Some(r) => CsvWriter::resume(&csv_path, &header, r.clock.step, domain.is_root()),
+        None => CsvWriter::create(&csv_path, &header, domain.is_root()),
+    }
+    .map_err(|e| format!("{}: {e}", csv_path.display()));
     agreed(created.as_ref().map(|_| ()).map_err(String::clone))?;
     let mut csv = created.map_err(RunError::Io)?;
 
-    write_snap(&sim)?;
-    let mut last = write_row(&sim, &mut csv)?;
+    // A restart's step was written by the run that made the checkpoint.
+    let mut last = if restart.is_none() {
+        write_snap(&sim)?;
+        write_row(&sim, &mut csv)?
+    } else {
+        diagnostics::measure(domain, &sim.particles, &sim.physics, &sim.neighbors, wall_top)
+    };
+    let checkpoint_path = output_dir.join("checkpoint.h5");
+    let write_checkpoint = |sim: &Simulation<D>| -> Result<(), RunError> {
+        let clock = checkpoint::Clock {
+            step: sim.step,
+            time: sim.time,
+            dt: sim.dt,
+            box_min: sim.box_min.as_slice().to_vec(),
+            box_max: sim.box_max.as_slice().to_vec(),
+        };
+        agreed(checkpoint::write_checkpoint(
+            domain,
+            &checkpoint_path,
+            &sim.particles,
+            &clock,
+            &fingerprint,
+        ))?;
+        if domain.is_root() {
+            log::info!(
+                "checkpoint at step {} (t = {}) written to {}",
+                sim.step,
+                sim.time,
+                checkpoint_path.display()
+            );
+        }
+        Ok(())
+    };
+    let every_steps = scene.checkpoint.every_steps;
+    let every_seconds = scene.checkpoint.every_minutes * 60.0;
+    let mut next_checkpoint_step = if every_steps > 0 {
+        sim.step + every_steps
+    } else {
+        u64::MAX
+    };
+    let mut last_checkpoint = Instant::now();
+    // A checkpoint asked for (by steps, clock or signal) and not yet written,
+    // and whether to stop after it (SIGTERM).
+    let mut checkpoint_due = false;
+    let mut stop_after_checkpoint = false;
+    signals::install();
     let steps_limit = scene.run.steps;
     let end_time = scene.run.end_time;
     let done = |sim: &Simulation<D>| match (steps_limit, end_time) {
@@ -1119,6 +1323,15 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             // Land exactly on the end time.
             sim.dt = sim.dt.min(t - sim.time);
         }
+        // Requests travel in the end-of-step reduction, so that every rank
+        // sees them at the same step (the root's clock decides the timer).
+        let timer_due =
+            domain.is_root() && every_seconds > 0.0 && last_checkpoint.elapsed().as_secs_f64() >= every_seconds;
+        sim.local_requests = [
+            f64::from(u8::from(timer_due)),
+            f64::from(u8::from(signals::take_usr1())),
+            f64::from(u8::from(signals::term_requested())),
+        ];
         sim.step();
         if let Some(failure) = shared_failure(&sim, true) {
             return Err(stop_unstable(
@@ -1133,18 +1346,52 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
         sim.particles.save_owned_state(&mut good);
         good_time = sim.time;
         let final_step = done(&sim);
+        let clock = Instant::now();
         if sim.step.is_multiple_of(scene.output.diagnostics_every) || final_step {
             last = write_row(&sim, &mut csv)?;
         }
         if sim.step.is_multiple_of(scene.output.snapshot_every) || final_step {
             write_snap(&sim)?;
         }
+        let [timer, usr1, term] = sim.requests;
+        if sim.step >= next_checkpoint_step || timer || usr1 || term {
+            checkpoint_due = true;
+            stop_after_checkpoint |= term;
+        }
+        if checkpoint_due && !final_step {
+            if !sim.next_step_rebuilds() && scene.decomposition.rebalance_every == 0 {
+                sim.force_rebuild_next();
+            }
+            // Otherwise wait for the next rebuild (at most rebalance_every
+            // steps away): a checkpoint then leaves the trajectory unchanged.
+            if sim.next_step_rebuilds() {
+                agreed(csv.flush().map_err(|e| format!("diagnostics.csv: {e}")))?;
+                write_checkpoint(&sim)?;
+                checkpoint_due = false;
+                last_checkpoint = Instant::now();
+                if every_steps > 0 {
+                    while next_checkpoint_step <= sim.step {
+                        next_checkpoint_step += every_steps;
+                    }
+                }
+                if stop_after_checkpoint {
+                    return Err(RunError::Stopped(format!(
+                        "stopped on SIGTERM at step {} (t = {}); resume with --restart {}",
+                        sim.step,
+                        sim.time,
+                        checkpoint_path.display()
+                    )));
+                }
+            }
+        }
+        sim.timers.output += clock.elapsed().as_secs_f64();
         if domain.is_root() && last_report.elapsed().as_secs_f64() > 10.0 {
             last_report = Instant::now();
-            let rate = (sim.step as f64 * n_fluid as f64) / started.elapsed().as_secs_f64();
+            let rate = ((sim.step - start_step) as f64 * n_fluid as f64) / started.elapsed().as_secs_f64();
+            // Progress of this run (a restart starts part of the way).
             let progress = match (steps_limit, end_time) {
-                (Some(n), _) => sim.step as f64 / n as f64,
-                (_, Some(t)) => sim.time / t,
+                (Some(n), _) => (sim.step - start_step) as f64 / (n.saturating_sub(start_step)).max(1) as f64,
+                (_, Some(t)) => (sim.time - start_time) / (t - start_time).max(1e-300),
                 _ => 1.0,
             };
             let eta = started.elapsed().as_secs_f64() * (1.0 - progress) / progress.max(1e-9);
@@ -1170,13 +1417,14 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
     let busy = domain.all_gather_f64(&[sim.timers.busy()]);
     let busy_imbalance =
         busy.iter().cloned().fold(0.0, f64::max) / (busy.iter().sum::<f64>() / busy.len() as f64).max(1e-12);
+    let excluded = domain.global_sum_u64(sim.excluded);
     if domain.is_root() {
         log::info!(
             "done: {} steps to t = {:.5} in {:.2} s; {:.3e} fluid particle-steps/s, {:.3e} neighbour pairs/s",
-            sim.step,
+            sim.step - start_step,
             sim.time,
             wall,
-            sim.step as f64 * n_fluid as f64 / wall.max(1e-12),
+            (sim.step - start_step) as f64 * n_fluid as f64 / wall.max(1e-12),
             pairs as f64 / wall.max(1e-12)
         );
         log::info!("time per part (rank 0): {}", sim.timers.report(wall));
@@ -1186,7 +1434,7 @@ fn run_dimension<const D: usize>(setup: &Setup, domain: &Domain, output_dir: &Pa
             sim.step
         );
         log::info!(
-            "final state: kinetic energy {:.6e}, total energy {:.6e}, max density {:.4}, spread {:.3}, apex {:.3}, {} fluid particles",
+            "final state: kinetic energy {:.6e}, total energy {:.6e}, max density {:.4}, spread {:.3}, apex {:.3}, {} fluid particles ({excluded} excluded in this run)",
             last.kinetic_energy,
             last.total_energy,
             last.max_density,

@@ -250,6 +250,38 @@ fn leaving_the_domain_stops_the_run() {
     assert!(stderr.contains("left the domain"), "{stderr}");
 }
 
+/// `domain.escape = "exclude"`: the particles that leave the box are frozen
+/// just outside it as kind 2 (one warning each), the run goes on to its end,
+/// and the fluid count falls by as many.
+#[test]
+fn leaving_the_domain_with_escape_exclude_excludes_the_particles() {
+    let dir = scratch("domain-exclude");
+    let out = dir.join("out");
+    let file = dir.join("scene.toml");
+    let body = format!(
+        "[domain]\nmin = [-8.0, -8.0]\nmax = [8.0, 8.0]\nescape = \"exclude\"\n{}",
+        DROP.replace("center = [0.0, 0.0]", "center = [0.0, 0.0]\nvelocity = [3.0, 0.0]")
+    );
+    std::fs::write(&file, scene_text(&out, &body).replace("steps = 20", "steps = 400")).unwrap();
+    let result = run(&[file.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(0), "{stderr}");
+    let warnings = stderr.matches("excluded from the run").count();
+    assert!(warnings > 0, "{stderr}");
+    let last = hdf5::File::open(out.join("snapshots/snap_00000400.h5")).unwrap();
+    let kind = last.dataset("particles/kind").unwrap().read_1d::<u8>().unwrap();
+    let x = last.dataset("particles/position").unwrap().read_2d::<f64>().unwrap();
+    let excluded: Vec<usize> = (0..kind.len()).filter(|&i| kind[i] == 2).collect();
+    assert_eq!(excluded.len(), warnings, "one warning per excluded particle");
+    for &i in &excluded {
+        // Frozen where it left: beyond the face, by less than one step's travel.
+        assert!(x[[i, 0]] > 8.0 && x[[i, 0]] < 8.5, "particle {i} at {}", x[[i, 0]]);
+    }
+    let csv = read_csv(&out.join("diagnostics.csv"));
+    let n_fluid = csv["n_fluid"].clone();
+    assert_eq!(n_fluid[0] as usize - *n_fluid.last().unwrap() as usize, excluded.len());
+}
+
 /// physics.md §11: the 400-particle block at spacing 0.8 becomes a round drop
 /// (m4 below 0.05, from 0.43) with centre density 1.75-1.80, and no particle is lost.
 #[test]
@@ -324,6 +356,7 @@ fn small_3d_impact_runs() {
     let snaps: Vec<_> = std::fs::read_dir(out.join("snapshots"))
         .unwrap()
         .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "h5"))
         .collect();
     let last = snaps.iter().max().unwrap();
     let file = hdf5::File::open(last).unwrap();
@@ -379,8 +412,8 @@ fn read_csv(path: &Path) -> std::collections::HashMap<String, Vec<f64>> {
 }
 
 /// The paper-sized drop (484 particles) at 0.3 m/s: contact, maximum spread,
-/// recoil, lift-off and a second contact, in that order (docs/impact-notes.md:
-/// maximum spread 7.7 ms at 5.05 mm, lift-off 20.1 ms, second contact 52.3 ms).
+/// recoil, lift-off and a second contact, in that order (docs/impact-notes.md
+/// has the times of this run, from scripts/impact-scan.sh).
 #[test]
 fn slow_impact_spreads_recoils_lifts_off_and_lands_again() {
     let dir = scratch("impact-slow");

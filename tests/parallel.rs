@@ -5,61 +5,28 @@
 //!
 //! Each case is a few hundred steps of a shipped scene, shortened by `--set`.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-const BIN: &str = env!("CARGO_BIN_EXE_dropmpi");
+use common::{h5_same, run_expecting as run_with, snapshot_names};
+use std::path::{Path, PathBuf};
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dropmpi-parallel-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch("parallel", name)
 }
 
 fn scene(name: &str) -> String {
-    format!("{}/input/{name}", env!("CARGO_MANIFEST_DIR"))
+    common::scene(name)
 }
 
 /// Run the scene on `ranks` ranks into `out`; the run must end normally
 /// within the timeout (a hang fails the test).
 fn run_on(ranks: usize, scene: &str, sets: &[&str], out: &Path) {
-    run_expecting(ranks, scene, sets, out, 0);
+    run_with(ranks, scene, sets, out, &[], 0);
 }
 
 /// Run and require exit code `code`; returns stderr.
 fn run_expecting(ranks: usize, scene: &str, sets: &[&str], out: &Path, code: i32) -> String {
-    let mut args: Vec<String> = vec![
-        "300".into(),
-        "mpirun".into(),
-        "-n".into(),
-        ranks.to_string(),
-        BIN.into(),
-        scene.into(),
-    ];
-    for s in sets {
-        args.push("--set".into());
-        args.push(s.to_string());
-    }
-    args.push("--output".into());
-    args.push(out.display().to_string());
-    let result = Command::new("timeout")
-        .args(&args)
-        .env("RUST_LOG", "warn")
-        .output()
-        .expect("timeout and mpirun (MPICH: scripts/setup.sh)");
-    let stderr = String::from_utf8_lossy(&result.stderr).into_owned();
-    assert_eq!(result.status.code(), Some(code), "{ranks} rank(s): {stderr}");
-    stderr
-}
-
-fn snapshot_names(out: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(out.join("snapshots"))
-        .expect("snapshots directory")
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    names
+    run_with(ranks, scene, sets, out, &[], code)
 }
 
 /// Every file of `b` is bit for bit the file of `a`: the same snapshots,
@@ -69,17 +36,9 @@ fn assert_identical(a: &Path, b: &Path, label: &str) {
     assert!(names.len() >= 2, "{label}: only {names:?} written");
     assert_eq!(names, snapshot_names(b), "{label}: snapshot lists differ");
     for name in &names {
-        let diff = Command::new("h5diff")
-            .arg(a.join("snapshots").join(name))
-            .arg(b.join("snapshots").join(name))
-            .output()
-            .expect("h5diff (hdf5-tools)");
-        assert_eq!(
-            diff.status.code(),
-            Some(0),
-            "{label}: h5diff {name}: {}",
-            String::from_utf8_lossy(&diff.stdout)
-        );
+        if let Err(e) = h5_same(&a.join("snapshots").join(name), &b.join("snapshots").join(name)) {
+            panic!("{label}: {e}");
+        }
     }
     let csv_a = std::fs::read(a.join("diagnostics.csv")).unwrap();
     let csv_b = std::fs::read(b.join("diagnostics.csv")).unwrap();

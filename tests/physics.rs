@@ -423,6 +423,7 @@ fn check_against_brute_force<const D: usize>(
                         }
                     }
                 }
+                Kind::Excluded => {}
             }
         }
         assert_eq!(

@@ -16,6 +16,7 @@ fn centre_pressure(out: &Path) -> (f64, f64) {
     let mut snaps: Vec<_> = std::fs::read_dir(out.join("snapshots"))
         .unwrap()
         .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "h5"))
         .collect();
     snaps.sort();
     let file = hdf5::File::open(snaps.last().unwrap()).unwrap();

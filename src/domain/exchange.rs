@@ -32,10 +32,10 @@ fn kind_code(k: Kind) -> f64 {
 }
 
 fn kind_of(code: f64) -> Kind {
-    if code == 0.0 {
-        Kind::Fluid
-    } else {
-        Kind::Wall
+    match code as u8 {
+        0 => Kind::Fluid,
+        1 => Kind::Wall,
+        _ => Kind::Excluded,
     }
 }
 

@@ -26,6 +26,45 @@ impl CsvWriter {
         })
     }
 
+    /// Continue the file of a restarted run: keep its header (which must be
+    /// `header`) and the rows up to step `through_step` (the checkpoint's;
+    /// later rows came from steps the restart repeats), then append. A missing
+    /// file is created. The kept part is rewritten through a temporary file.
+    pub fn resume(path: &Path, header: &[String], through_step: u64, is_root: bool) -> std::io::Result<Self> {
+        if !is_root {
+            return Self::create(path, header, false);
+        }
+        let Ok(text) = std::fs::read_to_string(path) else {
+            return Self::create(path, header, true);
+        };
+        let mut lines = text.lines();
+        let joined = header.join(",");
+        if lines.next() != Some(joined.as_str()) {
+            return Err(std::io::Error::other(
+                "its header differs from this run's columns (another scene wrote it)",
+            ));
+        }
+        let mut kept = format!("{joined}\n");
+        for line in lines {
+            let step = line.split(',').next().and_then(|s| s.parse::<f64>().ok());
+            match step {
+                Some(s) if s <= through_step as f64 => {
+                    kept.push_str(line);
+                    kept.push('\n');
+                }
+                _ => break,
+            }
+        }
+        let tmp = path.with_extension("csv.tmp");
+        std::fs::write(&tmp, kept)?;
+        std::fs::rename(&tmp, path)?;
+        let out = BufWriter::new(std::fs::OpenOptions::new().append(true).open(path)?);
+        Ok(Self {
+            out: Some(out),
+            columns: header.len(),
+        })
+    }
+
     /// Append a row. Values are written in Rust's shortest round-trip form,
     /// so the text reads back to the same bits and equal numbers give equal text.
     pub fn row(&mut self, values: &[f64]) -> std::io::Result<()> {

@@ -22,7 +22,7 @@ pub struct SnapshotMeta {
     pub time_unit_s: Option<f64>,
 }
 
-fn create_file(domain: &Domain, path: &Path) -> hdf5::Result<hdf5::File> {
+pub(crate) fn create_file(domain: &Domain, path: &Path) -> hdf5::Result<hdf5::File> {
     let mut builder = hdf5::FileBuilder::new();
     if let Some(comm) = domain.communicator() {
         use mpi::raw::AsRaw;
@@ -49,31 +49,44 @@ pub fn write_snapshot<const D: usize>(
     Ok(())
 }
 
-/// The rows one rank writes: a contiguous block of global ids, sorted.
-struct Block<const D: usize> {
+/// Per-particle values in global-id order, for the rows one rank writes: a
+/// contiguous block of ids (`id_block`), so that each rank writes one slab of
+/// every dataset and nobody gathers all particles.
+pub(crate) struct IdRows {
     /// First row (= first id) of the block and the total row count.
-    offset: usize,
-    n_total: usize,
-    id: Vec<u64>,
-    kind: Vec<u8>,
-    origin: Vec<i32>,
-    position: Vec<[f64; D]>,
-    velocity: Vec<[f64; D]>,
-    density: Vec<f64>,
-    pressure: Vec<f64>,
-    temperature: Vec<f64>,
-    internal_energy: Vec<f64>,
+    pub offset: usize,
+    pub n_total: usize,
+    /// `width` values per row, rows in id order.
+    pub values: Vec<f64>,
+    pub width: usize,
 }
 
-/// Values per particle in the snapshot exchange.
-const fn record_len<const D: usize>() -> usize {
-    7 + 2 * D
+impl IdRows {
+    pub fn rows(&self) -> usize {
+        self.values.len() / self.width.max(1)
+    }
+
+    pub fn ids(&self) -> Vec<u64> {
+        (self.offset as u64..(self.offset + self.rows()) as u64).collect()
+    }
+
+    /// Columns `first..first + count` of every row, flattened row-major.
+    pub fn columns(&self, first: usize, count: usize) -> Vec<f64> {
+        self.values
+            .chunks_exact(self.width)
+            .flat_map(|r| r[first..first + count].iter().copied())
+            .collect()
+    }
 }
 
-/// Send every owned particle's output values to the rank that writes its
-/// row: rank r writes ids `id_block(N, ranks, r)`, so each rank writes one
-/// contiguous slab of every dataset and nobody gathers all particles.
-fn redistribute<const D: usize>(domain: &Domain, p: &Particles<D>, physics: &Physics<D>) -> Result<Block<D>, String> {
+/// Send every owned particle's `width` values (`fill` pushes them) to the
+/// rank that writes its row, and check that the ids are 0..N exactly once.
+pub(crate) fn rows_by_id<const D: usize>(
+    domain: &Domain,
+    p: &Particles<D>,
+    width: usize,
+    fill: impl Fn(usize, &mut Vec<f64>),
+) -> Result<IdRows, String> {
     let n_total = domain.global_sum_u64(p.n_owned as u64);
     let ranks = domain.size as usize;
     let mut out = vec![Vec::new(); ranks];
@@ -86,6 +99,51 @@ fn redistribute<const D: usize>(domain: &Domain, p: &Particles<D>, physics: &Phy
             &mut out[writer]
         };
         rec.push(f64::from_bits(p.id[i]));
+        let before = rec.len();
+        fill(i, rec);
+        debug_assert_eq!(rec.len() - before, width, "fill pushes width values");
+    }
+    let mut all = domain.exchange(&out, None);
+    all.extend_from_slice(&local);
+    let mut records: Vec<&[f64]> = all.chunks_exact(width + 1).collect();
+    records.sort_unstable_by_key(|r| r[0].to_bits());
+    let block = id_block(n_total, ranks, domain.rank as usize);
+    let expected = (block.end - block.start) as usize;
+    let mut values = Vec::with_capacity(expected * width);
+    for (k, r) in records.iter().enumerate() {
+        let id = r[0].to_bits();
+        if id != block.start + k as u64 {
+            return Err(format!(
+                "rank {}: the particle ids are not 0..{n_total} exactly once (expected id {} in row {}, found {id})",
+                domain.rank,
+                block.start + k as u64,
+                block.start + k as u64
+            ));
+        }
+        values.extend_from_slice(&r[1..]);
+    }
+    if records.len() != expected {
+        return Err(format!(
+            "rank {}: {} rows arrived for the id block {block:?} of {expected}",
+            domain.rank,
+            records.len()
+        ));
+    }
+    Ok(IdRows {
+        offset: block.start as usize,
+        n_total: n_total as usize,
+        values,
+        width,
+    })
+}
+
+/// Values per particle in a snapshot: kind, origin, x, v, rho, p, T, u.
+const fn record_len<const D: usize>() -> usize {
+    6 + 2 * D
+}
+
+fn redistribute<const D: usize>(domain: &Domain, p: &Particles<D>, physics: &Physics<D>) -> Result<IdRows, String> {
+    rows_by_id(domain, p, record_len::<D>(), |i, rec| {
         rec.push(p.kind[i] as u8 as f64);
         rec.push(p.origin[i] as f64);
         rec.extend_from_slice(p.position[i].as_slice());
@@ -99,57 +157,7 @@ fn redistribute<const D: usize>(domain: &Domain, p: &Particles<D>, physics: &Phy
         });
         rec.push(p.temperature[i]);
         rec.push(p.internal_energy[i]);
-    }
-    let mut all = domain.exchange(&out, None);
-    all.extend_from_slice(&local);
-    let len = record_len::<D>();
-    let mut records: Vec<&[f64]> = all.chunks_exact(len).collect();
-    records.sort_unstable_by_key(|r| r[0].to_bits());
-    let block = id_block(n_total, ranks, domain.rank as usize);
-    let vector = |r: &[f64]| -> [f64; D] { std::array::from_fn(|d| r[d]) };
-    let mut b = Block {
-        offset: block.start as usize,
-        n_total: n_total as usize,
-        id: Vec::with_capacity(records.len()),
-        kind: Vec::new(),
-        origin: Vec::new(),
-        position: Vec::new(),
-        velocity: Vec::new(),
-        density: Vec::new(),
-        pressure: Vec::new(),
-        temperature: Vec::new(),
-        internal_energy: Vec::new(),
-    };
-    for (k, r) in records.iter().enumerate() {
-        let id = r[0].to_bits();
-        if id != block.start + k as u64 {
-            return Err(format!(
-                "rank {}: the particle ids are not 0..{n_total} exactly once (expected id {} in row {}, found {id})",
-                domain.rank,
-                block.start + k as u64,
-                block.start + k as u64
-            ));
-        }
-        b.id.push(id);
-        b.kind.push(r[1] as u8);
-        b.origin.push(r[2] as i32);
-        b.position.push(vector(&r[3..]));
-        b.velocity.push(vector(&r[3 + D..]));
-        let f = 3 + 2 * D;
-        b.density.push(r[f]);
-        b.pressure.push(r[f + 1]);
-        b.temperature.push(r[f + 2]);
-        b.internal_energy.push(r[f + 3]);
-    }
-    let expected = (block.end - block.start) as usize;
-    if b.id.len() != expected {
-        return Err(format!(
-            "rank {}: {} rows arrived for the id block {block:?} of {expected}",
-            domain.rank,
-            b.id.len()
-        ));
-    }
-    Ok(b)
+    })
 }
 
 fn write_file<const D: usize>(
@@ -160,12 +168,11 @@ fn write_file<const D: usize>(
     meta: &SnapshotMeta,
 ) -> hdf5::Result<()> {
     // A failed redistribution is the same on every rank only if we agree on it.
-    let block = redistribute(domain, p, physics);
+    let rows = redistribute(domain, p, physics);
     domain
-        .agree(block.as_ref().map(|_| ()).map_err(String::clone))
+        .agree(rows.as_ref().map(|_| ()).map_err(String::clone))
         .map_err(hdf5::Error::from)?;
-    let b = block.map_err(hdf5::Error::from)?;
-    let (offset, n_total) = (b.offset, b.n_total);
+    let rows = rows.map_err(hdf5::Error::from)?;
 
     let file = create_file(domain, path)?;
     let attr_f64 =
@@ -186,29 +193,56 @@ fn write_file<const D: usize>(
 
     let group = file.create_group("particles")?;
     let collective = domain.communicator().is_some();
-    macro_rules! column {
-        ($name:expr, $ty:ty, $data:expr) => {{
-            let ds = group.new_dataset::<$ty>().shape([n_total]).create($name)?;
-            write_rows(&ds, offset, &$data[..], 1, collective)?;
-        }};
+    let (offset, n_total) = (rows.offset, rows.n_total);
+    write_column(&group, "id", n_total, offset, &rows.ids(), 1, collective)?;
+    let kind: Vec<u8> = rows.columns(0, 1).iter().map(|&k| k as u8).collect();
+    write_column(&group, "kind", n_total, offset, &kind, 1, collective)?;
+    let origin: Vec<i32> = rows.columns(1, 1).iter().map(|&o| o as i32).collect();
+    write_column(&group, "origin", n_total, offset, &origin, 1, collective)?;
+    write_column(&group, "position", n_total, offset, &rows.columns(2, D), D, collective)?;
+    write_column(
+        &group,
+        "velocity",
+        n_total,
+        offset,
+        &rows.columns(2 + D, D),
+        D,
+        collective,
+    )?;
+    for (k, name) in ["density", "pressure", "temperature", "internal_energy"]
+        .iter()
+        .enumerate()
+    {
+        write_column(
+            &group,
+            name,
+            n_total,
+            offset,
+            &rows.columns(2 + 2 * D + k, 1),
+            1,
+            collective,
+        )?;
     }
-    macro_rules! vectors {
-        ($name:expr, $data:expr) => {{
-            let flat: Vec<f64> = $data.iter().flat_map(|v| v.iter().copied()).collect();
-            let ds = group.new_dataset::<f64>().shape([n_total, D]).create($name)?;
-            write_rows(&ds, offset, &flat, D, collective)?;
-        }};
-    }
-    column!("id", u64, b.id);
-    column!("kind", u8, b.kind);
-    column!("origin", i32, b.origin);
-    vectors!("position", b.position);
-    vectors!("velocity", b.velocity);
-    column!("density", f64, b.density);
-    column!("pressure", f64, b.pressure);
-    column!("temperature", f64, b.temperature);
-    column!("internal_energy", f64, b.internal_energy);
     Ok(())
+}
+
+/// Create dataset `name` of `n_total` rows and `width` columns (1: a plain
+/// column) in `group` and write this rank's rows from `offset`.
+pub(crate) fn write_column<T: hdf5::H5Type>(
+    group: &hdf5::Group,
+    name: &str,
+    n_total: usize,
+    offset: usize,
+    data: &[T],
+    width: usize,
+    collective: bool,
+) -> hdf5::Result<()> {
+    let ds = if width == 1 {
+        group.new_dataset::<T>().shape([n_total]).create(name)?
+    } else {
+        group.new_dataset::<T>().shape([n_total, width]).create(name)?
+    };
+    write_rows(&ds, offset, data, width, collective)
 }
 
 /// Write this rank's rows `offset..offset + data.len() / width` of a dataset

@@ -67,6 +67,8 @@ pub struct Scene {
     pub domain: Option<DomainBox>,
     #[serde(default)]
     pub decomposition: Decomposition,
+    #[serde(default)]
+    pub checkpoint: CheckpointSection,
     pub relax: Option<Relax>,
     #[serde(rename = "drop", default)]
     pub drops: Vec<Drop>,
@@ -249,6 +251,19 @@ pub struct Decomposition {
     pub skin: f64,
 }
 
+/// `[checkpoint]`: when to write `checkpoint.h5` in the output directory
+/// (also on SIGTERM, then stop, and on SIGUSR1, then go on).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointSection {
+    /// Every this many steps (0: not by steps).
+    #[serde(default)]
+    pub every_steps: u64,
+    /// Every this many minutes of wall-clock time (0: not by time).
+    #[serde(default)]
+    pub every_minutes: f64,
+}
+
 fn default_split_axis() -> Axis {
     Axis::X
 }
@@ -266,10 +281,24 @@ impl Default for Decomposition {
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DomainBox {
-    /// Lower corner (D values). A fluid particle outside the box stops the run.
+    /// Lower corner (D values). A fluid particle outside the box stops the
+    /// run, or is excluded from it (`escape`).
     pub min: Vec<f64>,
     /// Upper corner (D values).
     pub max: Vec<f64>,
+    /// What a fluid particle leaving the box does: "stop" the run (exit 3),
+    /// or "exclude" it (frozen where it left, kind 2, interacting with
+    /// nothing; one warning line each).
+    #[serde(default)]
+    pub escape: Escape,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Escape {
+    #[default]
+    Stop,
+    Exclude,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

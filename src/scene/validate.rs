@@ -258,6 +258,7 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
             non_negative("gravity.g", gv)?;
         }
     }
+    non_negative("checkpoint.every_minutes", scene.checkpoint.every_minutes)?;
     let dec = &scene.decomposition;
     if dec.split_axis.index() >= d {
         return Err(err(

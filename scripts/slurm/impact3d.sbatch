@@ -1,0 +1,57 @@
+#!/bin/bash
+# The 3D impact as a chain of Slurm jobs: each job runs until shortly before
+# its wall-time limit, writes a checkpoint on SIGTERM, exits with code 4 and
+# resubmits this script, which restarts from the checkpoint. The chain ends
+# when the run reaches its end time (exit 0), fails (any other code), or
+# after MAX_JOBS jobs. See docs/cluster.md.
+#
+#   sbatch scripts/slurm/impact3d.sbatch                  # from the repository root
+#   SCENE=input/impact3d.toml OUT=out/impact3d sbatch scripts/slurm/impact3d.sbatch
+#
+#SBATCH --job-name=dropmpi-impact3d
+#SBATCH --nodes=1
+#SBATCH --ntasks-per-node=32
+#SBATCH --time=01:00:00
+# SIGTERM to every task 5 minutes before the limit: time for the next
+# checkpoint boundary (at most decomposition.rebalance_every steps) and the write.
+#SBATCH --signal=TERM@300
+#SBATCH --output=dropmpi-impact3d-%j.log
+set -uo pipefail
+cd "${SLURM_SUBMIT_DIR:-.}"
+SCENE=${SCENE:-input/impact3d.toml}
+OUT=${OUT:-out/impact3d}
+MAX_JOBS=${MAX_JOBS:-20}
+JOB_INDEX=${JOB_INDEX:-1}
+# Also a checkpoint every 30 minutes, against a node failure.
+args=(--output "$OUT" --set checkpoint.every_minutes=30)
+if [ -f "$OUT/checkpoint.h5" ]; then
+  args+=(--restart "$OUT/checkpoint.h5")
+fi
+rm -f "$OUT/run-status"
+echo "dropmpi chain job $JOB_INDEX of at most $MAX_JOBS: $SCENE ${args[*]}"
+# srun delivers --signal to every task; with a site mpirun instead, use
+# "#SBATCH --signal=B:TERM@300" and forward it: trap 'kill -TERM $pid' TERM.
+RUST_LOG=${RUST_LOG:-info} srun dropmpi "$SCENE" "${args[@]}" &
+pid=$!
+wait $pid
+code=$?
+# A signal interrupts wait; the run is still writing its checkpoint.
+while kill -0 $pid 2>/dev/null; do wait $pid; code=$?; done
+# The run's own record of how it ended (srun's code is the largest of the
+# tasks' codes; a launcher that was signalled itself may report 0).
+if [ -f "$OUT/run-status" ]; then
+  code=$(cut -d' ' -f1 "$OUT/run-status")
+fi
+case $code in
+  0) echo "dropmpi: the run reached its end" ;;
+  4)
+    if [ "$JOB_INDEX" -ge "$MAX_JOBS" ]; then
+      echo "dropmpi: stopped at the time limit; MAX_JOBS=$MAX_JOBS reached, not resubmitting" >&2
+      exit 4
+    fi
+    echo "dropmpi: stopped at the time limit with a checkpoint; resubmitting"
+    SCENE=$SCENE OUT=$OUT MAX_JOBS=$MAX_JOBS JOB_INDEX=$((JOB_INDEX + 1)) \
+      sbatch --export=ALL scripts/slurm/impact3d.sbatch
+    ;;
+  *) echo "dropmpi: failed with exit code $code (1 I/O, 2 bad input, 3 unstable); not resubmitting" >&2; exit $code ;;
+esac

@@ -1,0 +1,220 @@
+//! Checkpoints and restarts (issue 5): a run that writes a checkpoint and is
+//! restarted from it ends with the same bits as one run straight through,
+//! on the same or another rank count, also when it was stopped by SIGTERM;
+//! a damaged checkpoint or one of another scene is refused with one line.
+
+mod common;
+
+use common::{command, h5_same, run_expecting, scene, snapshot_names};
+use std::path::Path;
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    common::scratch("restart", name)
+}
+
+/// The coalescence scene, short: energy mode with heat conduction (u and
+/// its rate must survive the restart), faces moving every 50 steps.
+const COALESCENCE: &[&str] = &[
+    "relax.steps=100",
+    "output.snapshot_every=100",
+    "decomposition.rebalance_every=50",
+    "checkpoint.every_steps=100",
+];
+
+fn with<'a>(base: &[&'a str], more: &[&'a str]) -> Vec<&'a str> {
+    base.iter().chain(more).copied().collect()
+}
+
+/// `b` ends like `a`: its diagnostics.csv is byte for byte `a`'s and every
+/// snapshot at or after `from_step` that `a` has passes h5diff.
+fn assert_same_end(a: &Path, b: &Path, from_step: u64, label: &str) {
+    let csv_a = std::fs::read_to_string(a.join("diagnostics.csv")).unwrap();
+    let csv_b = std::fs::read_to_string(b.join("diagnostics.csv")).unwrap();
+    assert!(csv_a.lines().count() > 20, "{label}: diagnostics.csv is nearly empty");
+    assert!(csv_a == csv_b, "{label}: diagnostics.csv differs");
+    let late: Vec<String> = snapshot_names(a)
+        .into_iter()
+        .filter(|n| {
+            n.trim_start_matches("snap_")
+                .trim_end_matches(".h5")
+                .parse::<u64>()
+                .unwrap()
+                >= from_step
+        })
+        .collect();
+    assert!(!late.is_empty(), "{label}: no snapshot after step {from_step}");
+    for name in &late {
+        if let Err(e) = h5_same(&a.join("snapshots").join(name), &b.join("snapshots").join(name)) {
+            panic!("{label}: {e}");
+        }
+    }
+}
+
+fn checkpoint_step(out: &Path) -> u64 {
+    let file = hdf5::File::open(out.join("checkpoint.h5")).expect("checkpoint.h5 written");
+    file.attr("step").unwrap().read_scalar::<u64>().unwrap()
+}
+
+/// 300 steps straight against 150 steps (checkpoint at the first rebuild
+/// after step 100), then a restart to 300: first on the same rank count,
+/// then with a different one after the restart.
+#[test]
+fn restart_continues_bit_for_bit_on_any_rank_count() {
+    let dir = scratch("bits");
+    let straight = dir.join("straight");
+    run_expecting(
+        1,
+        &scene("coalescence.toml"),
+        &with(COALESCENCE, &["run.steps=300"]),
+        &straight,
+        &[],
+        0,
+    );
+    for (first, second) in [(2, 2), (2, 1), (1, 3)] {
+        let out = dir.join(format!("n{first}-n{second}"));
+        run_expecting(
+            first,
+            &scene("coalescence.toml"),
+            &with(COALESCENCE, &["run.steps=150"]),
+            &out,
+            &[],
+            0,
+        );
+        let at = checkpoint_step(&out);
+        assert!((100..150).contains(&at), "checkpoint at step {at}");
+        let ckpt = out.join("checkpoint.h5").display().to_string();
+        run_expecting(
+            second,
+            &scene("coalescence.toml"),
+            &with(COALESCENCE, &["run.steps=300"]),
+            &out,
+            &["--restart", &ckpt],
+            0,
+        );
+        assert_same_end(&straight, &out, at, &format!("{first} rank(s), restart on {second}"));
+        // The ParaView time series lists every snapshot, from both parts.
+        let series = std::fs::read_to_string(out.join("snapshots/snapshots.xmf")).unwrap();
+        let h5 = snapshot_names(&out).iter().filter(|n| n.ends_with(".h5")).count();
+        assert_eq!(series.matches("<Grid Name=\"step").count(), h5, "{series}");
+    }
+}
+
+/// A run stopped with SIGTERM writes a checkpoint, exits with code 4, and
+/// its restart ends with the bits of the run that was not stopped.
+#[test]
+fn sigterm_writes_a_checkpoint_and_the_restart_ends_the_same() {
+    let dir = scratch("sigterm");
+    let sets = [
+        "relax.steps=100",
+        "output.snapshot_every=200",
+        "decomposition.rebalance_every=50",
+        "run.steps=1500",
+    ];
+    let straight = dir.join("straight");
+    run_expecting(2, &scene("coalescence.toml"), &sets, &straight, &[], 0);
+    let stopped = dir.join("stopped");
+    let mut child = command(2, &scene("coalescence.toml"), &sets, &stopped, &[])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("mpirun");
+    // Wait until the time loop runs (the first diagnostics rows are out),
+    // then signal the whole job the way a batch system does.
+    let csv = stopped.join("diagnostics.csv");
+    let started = std::time::Instant::now();
+    while std::fs::read_to_string(&csv).map(|t| t.lines().count()).unwrap_or(0) < 3 {
+        assert!(started.elapsed().as_secs() < 120, "the run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    // SIGTERM to every rank, as Slurm's --signal does (MPICH's mpirun,
+    // signalled itself, forwards it but may then exit 0: run-status records
+    // the outcome for job scripts).
+    let ranks = rank_pids(&stopped);
+    assert_eq!(ranks.len(), 2, "rank processes found: {ranks:?}");
+    for pid in ranks {
+        // SAFETY: kill(2) with a pid read from /proc; at worst it has exited.
+        unsafe {
+            libc::kill(pid, libc::SIGTERM);
+        }
+    }
+    let code = child.wait().unwrap().code();
+    assert_eq!(code, Some(4), "exit code of a run stopped on SIGTERM");
+    let status = std::fs::read_to_string(stopped.join("run-status")).unwrap();
+    assert!(status.starts_with("4 stopped on SIGTERM at step "), "{status}");
+    let at = checkpoint_step(&stopped);
+    assert!(at < 1500, "checkpoint at step {at}");
+    let ckpt = stopped.join("checkpoint.h5").display().to_string();
+    run_expecting(2, &scene("coalescence.toml"), &sets, &stopped, &["--restart", &ckpt], 0);
+    assert_same_end(
+        &straight,
+        &stopped,
+        at,
+        &format!("SIGTERM, checkpoint at step {at}, restarted"),
+    );
+}
+
+/// The pids of the dropmpi processes writing to `out` (from /proc).
+fn rank_pids(out: &Path) -> Vec<i32> {
+    let needle = out.display().to_string();
+    let mut pids = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(entry.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = cmd
+            .split(|&b| b == 0)
+            .map(|a| String::from_utf8_lossy(a).into_owned())
+            .collect();
+        if args.first().is_some_and(|a| a == common::BIN) && args.iter().any(|a| a == &needle) {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
+/// Damaged checkpoints and checkpoints of another scene: exit 2, one line
+/// naming the file and what is wrong, nothing written.
+#[test]
+fn bad_checkpoints_are_refused_with_a_clear_error() {
+    let dir = scratch("bad");
+    let out = dir.join("run");
+    run_expecting(
+        1,
+        &scene("coalescence.toml"),
+        &with(COALESCENCE, &["run.steps=150"]),
+        &out,
+        &[],
+        0,
+    );
+    let good = out.join("checkpoint.h5");
+    let bytes = std::fs::read(&good).unwrap();
+    let cut = dir.join("cut.h5");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let snapshot = out.join("snapshots/snap_00000100.h5");
+    let cases: [(&Path, &[&str], &str); 3] = [
+        (&cut, &[], "cannot be read as an HDF5 file"),
+        (&snapshot, &[], "not a dropmpi checkpoint"),
+        (
+            &good,
+            &["material.temperature=0.45"],
+            "comes from another scene (material.temperature",
+        ),
+    ];
+    for (k, (file, extra_sets, expected)) in cases.iter().enumerate() {
+        let target = dir.join(format!("restart{k}"));
+        let sets = with(&with(COALESCENCE, &["run.steps=300"]), extra_sets);
+        let stderr = run_expecting(
+            1,
+            &scene("coalescence.toml"),
+            &sets,
+            &target,
+            &["--restart", &file.display().to_string()],
+            2,
+        );
+        assert!(stderr.contains(expected), "expected '{expected}' in: {stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
+        assert!(!target.exists(), "nothing is written for a refused restart");
+    }
+}
