@@ -8,6 +8,7 @@ rebound apex, second contact and the second spread, in ms and mm. Events use
 the attached-particle columns of diagnostics.csv:
   contact     bottom_height drops below the wall core range (the lowest
               particle feels the wall);
+  maximum spread  the first maximum the film recoils from by RECOIL;
   lift-off    after the maximum spread, bottom_height rises above the range
               and stays there for at least HOLD_MS (so a bottom that only
               bobs across the range is not a lift-off);
@@ -23,6 +24,9 @@ import numpy as np
 # A lift-off must last this long (ms) to count: at the edge of the core the
 # bottom of a gathering drop bobs in and out of range for a few ms.
 HOLD_MS = 5.0
+# The first maximum spread is the first one the film recoils from by this
+# fraction (a later, larger spread after a recoil on the wall is reported apart).
+RECOIL = 0.05
 
 
 def load(out):
@@ -38,6 +42,20 @@ def wall_range(out):
         if line.strip().startswith("range"):
             return float(line.split("=")[1])
     return 1.0
+
+
+def first_maximum(spread, start, end, drop=RECOIL):
+    """The first spread maximum after `start` that a recoil follows: the
+    first sample that is the largest so far and after which the spread falls
+    by `drop` (a fraction) before it exceeds that sample. The largest spread
+    when none does (a film still spreading at the end)."""
+    best = start
+    for k in range(start, end):
+        if spread[k] > spread[best]:
+            best = k
+        if spread[k] < (1 - drop) * spread[best]:
+            return best
+    return start + int(np.argmax(spread[start:end]))
 
 
 def events(out):
@@ -61,10 +79,18 @@ def events(out):
             i_lift = k
             break
     end1 = i_lift if i_lift is not None else len(t)
-    i_max = i0 + int(np.argmax(spread[i0:end1]))
+    i_max = first_maximum(spread, i0, end1)
     ev["maximum spread"] = (t[i_max], spread[i_max])
-    i_min = i_max + int(np.argmin(spread[i_max:end1]))
+    # Recoil: the smallest spread after the first maximum, before lift-off
+    # or before the film spreads past its first maximum again.
+    again = np.where(spread[i_max + 1:end1] > spread[i_max])[0]
+    end_recoil = i_max + 1 + int(again[0]) if len(again) else end1
+    i_min = i_max + int(np.argmin(spread[i_max:end_recoil]))
     ev["recoil (smallest spread before lift-off)"] = (t[i_min], spread[i_min])
+    if i_lift is None and end_recoil < end1:
+        # No lift-off: the film recoiled and spread again on the wall.
+        i2 = end_recoil + int(np.argmax(spread[end_recoil:end1]))
+        ev["spreads again without lifting off, largest"] = (t[i2], spread[i2])
     if i_lift is None:
         ev["lift-off"] = None
         return ev, t[-1]

@@ -153,38 +153,39 @@ lines = ["# Accuracy against cost", "",
          "- **Impact** (`input/impact.toml` to 15 ms, physical units through `[units]`: every row is the same 2.8 mm "
          "water drop at 0.8 m/s): the maximum spread diameter and its time. The error is the larger of the two, "
          f"against the finest drop ({REF_I}).",
-         "- **Cost**: core-seconds (time-loop seconds x 2 ranks; start-up and relaxation excluded and listed apart) per "
-         "simulated time unit (coalescence) or per simulated ms (impact).",
+         "- **Cost**: wall-clock seconds of the time loop (from the run's log; start-up and relaxation excluded) and "
+         "core-seconds (that x 2 ranks) per simulated time unit (coalescence) or per simulated ms (impact); the "
+         "last column is the whole job's wall-clock, start-up and relaxation included.",
          "- Resolution is the drop's diameter D in lattice units at spacing 0.8 (particles per diameter D / 0.8 "
          "before relaxation); h / spacing uses the relaxed spacing rho^(-1/2); dt in reduced time units.", ""]
 
 lines += ["## Coalescence", "",
-          "| setting | fluid particles | D / 0.8 | h / spacing | dt | KE maxima found | mean interval 1-4 | interval / t_cap | error | mean T at the end | core-s per time unit | job wall-clock (s) |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+          "| setting | fluid particles | D / 0.8 | h / spacing | dt | KE maxima found | mean interval 1-4 | interval / t_cap | error | mean T at the end | wall-clock s per time unit | core-s per time unit | job wall-clock (s) |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 for r in coal.values():
     if stopped(r):
-        lines.append(f"| {r['what']} | {r.get('fluid') or '-'} | {r['dia'] / 0.8:.1f} | - | {r['dt']} | {stopped(r)[:120]} | - | - | - | - | - | {r.get('seconds') or '-'} |")
+        lines.append(f"| {r['what']} | {r.get('fluid') or '-'} | {r['dia'] / 0.8:.1f} | - | {r['dt']} | {stopped(r)[:120]} | - | - | - | - | - | - | {r.get('seconds') or '-'} |")
         continue
     pk = ", ".join(f"{p:.0f}" for p in r["peaks"])
     lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | {pk} | "
                  f"{r.get('interval', float('nan')):.1f} | {r.get('dimensionless', float('nan')):.4f} | "
-                 f"{'reference' if r['name'] == REF_C else pct(r.get('error'))} | {r['t_end']:.3f} | {r['per_unit']:.3f} | {r['seconds']:.0f} |")
+                 f"{'reference' if r['name'] == REF_C else pct(r.get('error'))} | {r['t_end']:.3f} | {r['per_unit'] / r['ranks']:.4f} | {r['per_unit']:.3f} | {r['seconds']:.0f} |")
 lines += ["", "The paper's Table 1 gives maxima 32, 90, 146, 203 (mean interval 57 over these four) at its resolution (our D 19.8 row)."]
 
 lines += ["", "## Impact (0.8 m/s, to 15 ms)", "",
-          "| setting | fluid particles | D / 0.8 | h / spacing | dt | max spread (mm) | at (ms) | spread error | time error | core-s per ms | job wall-clock (s) |",
-          "|---|---|---|---|---|---|---|---|---|---|---|"]
+          "| setting | fluid particles | D / 0.8 | h / spacing | dt | max spread (mm) | at (ms) | spread error | time error | wall-clock s per ms | core-s per ms | job wall-clock (s) |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
 for r in imp.values():
     if stopped(r):
         msg = stopped(r).replace("error: ", "")
-        lines.append(f"| {r['what']} | {r.get('fluid') or '-'} | {r['dia'] / 0.8:.1f} | - | {r['dt']} | stopped: {msg[:110]} | - | - | - | - | {r.get('seconds') or '-'} |")
+        lines.append(f"| {r['what']} | {r.get('fluid') or '-'} | {r['dia'] / 0.8:.1f} | - | {r['dt']} | stopped: {msg[:110]} | - | - | - | - | - | {r.get('seconds') or '-'} |")
         continue
     if "t_max" not in r:
-        lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | no maximum before 15 ms | - | - | - | {r['per_unit']:.2f} | {r['seconds']:.0f} |")
+        lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | no maximum before 15 ms | - | - | - | {r['per_unit'] / r['ranks']:.2f} | {r['per_unit']:.2f} | {r['seconds']:.0f} |")
         continue
     isref = r["name"] == REF_I
     lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | {r['spread_max']:.2f} | {r['t_max']:.2f} | "
-                 f"{'reference' if isref else pct(r.get('err_spread'))} | {'reference' if isref else pct(r.get('err_time'))} | {r['per_unit']:.2f} | {r['seconds']:.0f} |")
+                 f"{'reference' if isref else pct(r.get('err_spread'))} | {'reference' if isref else pct(r.get('err_time'))} | {r['per_unit'] / r['ranks']:.2f} | {r['per_unit']:.2f} | {r['seconds']:.0f} |")
 lines += ["", "The paper's maximum spread is at 8.4 ms (its resolution is our D 19.8 row)."]
 
 # Pareto plot.

@@ -16,8 +16,8 @@ from common import figure_path, load_csv, verdict, write_results  # noqa: E402
 root = sys.argv[1]
 levels = [("d19.8", 19.8), ("d39.6", 39.6), ("d79.2", 79.2)]
 rows = []
-lines = ["| drop diameter (spacing 0.8) | fluid particles | D / h | how it ended | max spread (ms, mm) | recoil | lift-off (ms) | rebound apex (ms) | second contact (ms) | second spread (mm) |",
-         "|---|---|---|---|---|---|---|---|---|---|"]
+lines = ["| drop diameter (spacing 0.8) | fluid particles | D / h | how it ended | max spread (ms, mm) | recoil (ms, mm) | spreads again on the wall (ms, mm) | lift-off (ms) | rebound apex (ms) | second contact (ms) | second spread (mm) |",
+         "|---|---|---|---|---|---|---|---|---|---|---|"]
 fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
 for name, dia in levels:
     out = f"{root}/impact/{name}"
@@ -36,8 +36,10 @@ for name, dia in levels:
     ms = lambda v: "-" if v is None else f"{v[0]:.2f}"
     spread = get("maximum spread")
     second = next((v for k, v in ev.items() if k.startswith("second maximum spread")), None)
+    pair = lambda v: "-" if v is None else f"{v[0]:.2f}, {v[1]:.2f}"
     lines.append(f"| {dia} | {fluid.group(1) if fluid else '?'} | {dia / 2.5:.1f} | {ending} | "
-                 f"{'-' if spread is None else f'{spread[0]:.2f}, {spread[1]:.2f}'} | {ms(get('recoil (smallest spread before lift-off)'))} | "
+                 f"{pair(spread)} | {pair(get('recoil (smallest spread before lift-off)'))} | "
+                 f"{pair(get('spreads again without lifting off, largest'))} | "
                  f"{ms(get('lift-off'))} | {ms(get('rebound apex (centre of mass)'))} | {ms(get('second contact'))} | "
                  f"{'-' if second is None else f'{second[1]:.2f}'} |")
     if err:
@@ -66,6 +68,8 @@ fig.tight_layout()
 fig.savefig(figure_path("impact-spread-apex.png"), dpi=110)
 text = ("`input/impact.toml` (water, 2.8 mm, 0.8 m/s, units by We/Re/Bo with the measured gamma 2.30, wall strength 30) at three "
         "drop diameters in lattice units, h = 2.5. Events from `diagnostics.csv` by `scripts/impact_events.py`: contact when the "
-        "lowest attached particle is within the wall's core range, lift-off when it stays above it for 5 ms.\n\n" + "\n".join(lines) +
-        "\n\nThe static contact angle (paper: 100.5 deg) needs a run that settles after the rebound, far beyond 56 ms: not measured yet.")
+        "lowest attached particle is within the wall's core range; the maximum spread is the first maximum the film recoils "
+        "from by 5 %; lift-off when the lowest attached particle stays above the core range for 5 ms.\n\n" + "\n".join(lines) +
+        "\n\nThe static contact angle (paper: 100.5 deg) is measured on a drop set down at rest (section \"Static contact "
+        "angle\"): these drops do not settle within 56 ms.")
 write_results(root, "impact", "Impact at 0.8 m/s (paper §4, Figs. 10 and 13)", rows, text, ["impact-spread-apex.png", "impact-d79.2-snapshots.png"])

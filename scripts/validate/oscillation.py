@@ -1,10 +1,13 @@
 """Small-amplitude oscillation (physics.md §11): mode 2 of a 2D drop.
 
 q(t) = (<x^2> - <y^2>) / (<x^2> + <y^2>) about the centroid, from snapshots
-every time unit. Its extrema alternate in sign every half period; the period
-is twice the mean spacing of the extrema and the damping rate the slope of
-ln |q - q_mean| at the extrema. Targets: 2 pi sqrt(rho R^3 / (6 gamma)) with
-the Laplace gamma (10 %), and 4 nu / R^2 (25 %), nu = eta / rho.
+every time unit, and q_mean, its mean over the second half of the run (the
+shape the drop settles to: 0 for a round drop). The extrema of q - q_mean
+alternate in sign every half period; the period is twice their mean spacing,
+the damping rate the slope of ln |q - q_mean| over the start (the stretched
+drop at rest) and the first two extrema. Targets: 2 pi sqrt(rho R^3 / (6
+gamma)) with the Laplace gamma (10 %), and 4 nu / R^2 (25 %), nu = eta / rho.
+Also: the period at three radii and at a larger stretch.
 """
 import json
 import os
@@ -51,6 +54,7 @@ def measure(out):
 
 
 t, q, dev, kept, R, rho = measure(f"{root}/oscillation/run")
+mean = float(q[len(q) // 2:].mean())
 gamma = json.load(open(f"{root}/laplace/gamma.json"))["2.5,0.4"]
 nu = ETA / rho
 period_theory = 2 * np.pi * np.sqrt(rho * R ** 3 / (6 * gamma))
@@ -59,20 +63,24 @@ rows = []
 if len(kept) >= 3:
     te = t[kept]
     period = 2 * np.diff(te).mean()
-    # The first swing (from the stretched start) is large and decays fast;
-    # the damping is fitted from the second extremum on.
-    slope = np.polyfit(te[1:], np.log(np.abs(dev[kept][1:])), 1)[0]
-    damping = -slope
+    # The stretched start (at rest: an extremum) and the first two extrema:
+    # later ones are within the noise of the drop's final, deformed shape.
+    fit_t = np.concatenate([[t[0]], te[:2]])
+    fit_a = np.abs(np.concatenate([[dev[0]], dev[kept][:2]]))
+    damping = -np.polyfit(fit_t, np.log(fit_a), 1)[0]
     implied = (2 * np.pi / period) ** 2 * rho * R ** 3 / 6
     e_p, e_d = period / period_theory - 1, damping / damping_theory - 1
     rows.append(dict(quantity="mode-2 period", measured=f"{period:.1f}", target=f"{period_theory:.1f} +-10 % (2 pi sqrt(rho R^3/(6 gamma)), gamma {gamma:.2f}, R {R:.2f})",
                      verdict=verdict(abs(e_p) <= 0.10) + f" ({100 * e_p:+.0f} %)"))
     rows.append(dict(quantity="gamma implied by the period (6 gamma = omega^2 rho R^3)", measured=f"{implied:.2f}", target=f"Laplace gamma {gamma:.2f}",
                      verdict=verdict(abs(implied / gamma - 1) <= 0.2) + f" ({100 * (implied / gamma - 1):+.0f} %)"))
-    rows.append(dict(quantity="damping rate", measured=f"{damping:.2e}", target=f"{damping_theory:.2e} +-25 % (4 nu / R^2, nu = {nu:.3f})",
+    rows.append(dict(quantity="damping rate (start and first two extrema)", measured=f"{damping:.2e}", target=f"{damping_theory:.2e} +-25 % (4 nu / R^2, nu = {nu:.3f})",
                      verdict=verdict(abs(e_d) <= 0.25) + f" ({100 * e_d:+.0f} %)"))
 else:
     rows.append(dict(quantity="mode-2 period", measured=f"{len(kept)} extrema found", target="at least 3", verdict="**miss**"))
+# A liquid drop ends round; q_mean is the mean of the second half of the run.
+rows.append(dict(quantity="shape at rest: q after the oscillation (mean of the second half)", measured=f"{mean:+.4f}",
+                 target="0 (a liquid drop ends round; |q| < 0.005)", verdict=verdict(abs(mean) < 0.005)))
 # The period at three radii: capillary waves give T ~ R^1.5 at a fixed gamma.
 series = []
 for name in ("d25.5", "run", "d51.1"):
