@@ -147,16 +147,16 @@ cat <<'MD'
 So the 0.8 m/s impact of the paper-sized drop (484 particles, U = 1.49) puts
 the contact zone at 0.98/b even in a perfect continuum, and SPH's overshoot at
 the first (point) contact crosses the run's 0.99/b check within a few steps.
-Neither a softer wall (range 1.5, 2) nor a stronger beta viscosity removes the
-overshoot, and allowing 0.999/b only moves the stop. A flat-bottomed (block)
-drop with 0.999/b runs to 56 ms, but it breaks into fragments and only a
-central fragment lifts off: what physics.md §12 reports for the reference code.
+A softer wall (range 1.5, 2) or beta = 2 does not remove the overshoot
+(rows above); beta = 4 does, and so does allowing densities up to 0.999/b,
+as for the flat-bottomed (block) drop: those runs reach 56 ms with the
+largest densities in the table.
 
-Matching We at fixed gamma makes the reduced speed fall as 1/sqrt(D). At 4x
-the particles (U = 1.06) the contact still crosses 0.99/b; at 16x (7,668
-particles, U = 0.75) it stays below, and that is the resolution
-`input/impact.toml` ships with. Slower impacts of the 484-particle drop
-(0.3 and 0.5 m/s) run through.
+Matching We at fixed gamma makes the reduced speed fall as 1/sqrt(D): at 4x
+the particles (D 39.6) and at 16x (D 79.2, 7,668 particles, the size
+`input/impact.toml` ships with) the contact stays below 0.99/b (rows above).
+docs/validation.md follows both to 56 ms. Slower impacts of the 484-particle
+drop (0.3 and 0.5 m/s) run through.
 
 Why the film spreads so far: for a 2D drop on this frictionless (core-only)
 wall, an energy balance with no dissipation, kinetic energy (rho U^2/2) pi R^2

@@ -5,7 +5,7 @@
 # and figures under docs/figures/validation/; then docs/validation.md is
 # rebuilt from every results.json present.
 #
-#   scripts/validate.sh                 every case (about 35 minutes on 2 cores)
+#   scripts/validate.sh                 every case (about 80 minutes on 2 cores)
 #   scripts/validate.sh laplace impact  some cases
 #   REUSE=1 scripts/validate.sh ...     analyse existing runs again
 #

@@ -20,6 +20,7 @@ import os
 import sys
 
 import matplotlib
+import matplotlib.ticker
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
@@ -107,6 +108,7 @@ def impact(name, dia, h):
     rho = 1.78
     r.update(spacing_ratio=h_over_spacing(h, rho), per_unit=cost["loop_seconds"] * cost["ranks"] / end_ms, end_ms=end_ms,
              reduced_per_ms=1 / ms_per_unit)
+    r["spread_end"] = float(d["spread_diameter_mm"][-1])
     spread = ev.get("maximum spread")
     if spread is not None and spread[0] < end_ms - 0.5:
         r["t_max"], r["spread_max"] = spread
@@ -173,19 +175,19 @@ for r in coal.values():
 lines += ["", "The paper's Table 1 gives maxima 32, 90, 146, 203 (mean interval 57 over these four) at its resolution (our D 19.8 row)."]
 
 lines += ["", "## Impact (0.8 m/s, to 15 ms)", "",
-          "| setting | fluid particles | D / 0.8 | h / spacing | dt | max spread (mm) | at (ms) | spread error | time error | wall-clock s per ms | core-s per ms | job wall-clock (s) |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+          "| setting | fluid particles | D / 0.8 | h / spacing | dt | max spread (mm) | at (ms) | spread error | time error | spread at 15 ms (mm) | wall-clock s per ms | core-s per ms | job wall-clock (s) |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 for r in imp.values():
     if stopped(r):
         msg = stopped(r).replace("error: ", "")
-        lines.append(f"| {r['what']} | {r.get('fluid') or '-'} | {r['dia'] / 0.8:.1f} | - | {r['dt']} | stopped: {msg[:110]} | - | - | - | - | - | {r.get('seconds') or '-'} |")
+        lines.append(f"| {r['what']} | {r.get('fluid') or '-'} | {r['dia'] / 0.8:.1f} | - | {r['dt']} | stopped: {msg[:110]} | - | - | - | - | - | - | {r.get('seconds') or '-'} |")
         continue
     if "t_max" not in r:
-        lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | no maximum before 15 ms | - | - | - | {r['per_unit'] / r['ranks']:.2f} | {r['per_unit']:.2f} | {r['seconds']:.0f} |")
+        lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | no recoil of 5 % before 15 ms (still spreading) | - | - | - | {r['spread_end']:.2f} | {r['per_unit'] / r['ranks']:.2f} | {r['per_unit']:.2f} | {r['seconds']:.0f} |")
         continue
     isref = r["name"] == REF_I
     lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | {r['spread_max']:.2f} | {r['t_max']:.2f} | "
-                 f"{'reference' if isref else pct(r.get('err_spread'))} | {'reference' if isref else pct(r.get('err_time'))} | {r['per_unit'] / r['ranks']:.2f} | {r['per_unit']:.2f} | {r['seconds']:.0f} |")
+                 f"{'reference' if isref else pct(r.get('err_spread'))} | {'reference' if isref else pct(r.get('err_time'))} | {r['spread_end']:.2f} | {r['per_unit'] / r['ranks']:.2f} | {r['per_unit']:.2f} | {r['seconds']:.0f} |")
 lines += ["", "The paper's maximum spread is at 8.4 ms (its resolution is our D 19.8 row)."]
 
 # Pareto plot.
@@ -206,6 +208,8 @@ for ax, table, ref, unit in ((axes[0], coal, REF_C, "core-s per reduced time uni
         ax.axhline(lim, color="k", lw=0.4, ls=":")
     if ref in table and "per_unit" in table[ref]:
         ax.axvline(table[ref]["per_unit"], color="C2", lw=0.6, ls="--", label="reference's cost")
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel(unit)
     ax.set_ylabel("error against the reference")
     ax.legend(fontsize=7)
@@ -247,6 +251,19 @@ if all("t_max" in r for r in (i0, ih, i_f)):
         conv.append(f"| impact | {label} ({unit}) | {i0[q]:.2f} | {ih[q]:.2f} | {100 * s_dt:+.2f} % | {i_f[q]:.2f} (D 112) | {100 * s_dx:+.2f} % |")
         rows.append(dict(quantity=f"impact {label}: shift at dt/2 (fixed 0.025)", measured=f"{100 * s_dt:+.2f} %", target="reported", verdict="reported"))
         rows.append(dict(quantity=f"impact {label}: shift at D 112 (from 79.2)", measured=f"{100 * s_dx:+.2f} %", target="reported", verdict="reported"))
+if all("spread_end" in r for r in (i0, ih, i_f)):
+    s_dt = ih["spread_end"] / i0["spread_end"] - 1
+    s_dx = i_f["spread_end"] / i0["spread_end"] - 1
+    conv.append(f"| impact | spread at 15 ms (mm) | {i0['spread_end']:.2f} | {ih['spread_end']:.2f} | {100 * s_dt:+.2f} % | {i_f['spread_end']:.2f} (D 112) | {100 * s_dx:+.2f} % |")
+    rows.append(dict(quantity="impact spread at 15 ms: shift at dt/2 (fixed 0.025)", measured=f"{100 * s_dt:+.2f} %", target="reported", verdict="reported"))
+    rows.append(dict(quantity="impact spread at 15 ms: shift at D 112 (from 79.2)", measured=f"{100 * s_dx:+.2f} %", target="reported", verdict="reported"))
+    if "t_max" not in ih and all("t_max" in r for r in (i0, i_f)):
+        for q, unit, label in (("spread_max", "mm", "max spread"), ("t_max", "ms", "time of max spread")):
+            s_dx = i_f[q] / i0[q] - 1
+            conv.append(f"| impact | {label} ({unit}) | {i0[q]:.2f} | no recoil of 5 % before 15 ms | - | {i_f[q]:.2f} (D 112) | {100 * s_dx:+.2f} % |")
+            rows.append(dict(quantity=f"impact {label}: shift at D 112 (from 79.2)", measured=f"{100 * s_dx:+.2f} %", target="reported", verdict="reported"))
+        rows.append(dict(quantity="impact at dt/2 (fixed 0.025): first maximum spread", measured="none: the film keeps spreading slowly to 15 ms",
+                         target="reported", verdict="reported"))
 conv += ["", "The shipped impact runs at its dt cap 0.05 nearly throughout, so dt/2 is the fixed step 0.025; the coalescence "
          "scene's dt is fixed 0.01, so dt/2 is 0.005.", ""]
 lines += conv

@@ -28,29 +28,34 @@ for case in order:
 discussion = """## What the numbers say (read with the tables below)
 
 - **Two static measures of gamma agree; the small oscillation does not.** The Laplace slope and
-  the excess free energy per perimeter (two independent static measures, Laplace section) agree
-  within about 15 % at T 0.4 and within 1-4 % at T 0.3. The mode-2 period of a slightly stretched
-  drop implies a gamma about twice as large, close to the paper's fit of 5. The large-amplitude
-  coalescence oscillation, in contrast, matches the 2D formula with the static gamma. What
-  points to the cause: the period's scaling with R (oscillation section) lies between the
-  capillary R^1.5 and the elastic R^1, and the stretched drop keeps a small permanent
-  deformation (q does not return to 0). The particles carry no thermal motion (T is a field of
-  the model), so at small strain the particle arrangement answers elastically, adding to the
-  capillary force; larger strains rearrange the particles and leave the capillary force alone.
-  The `[units]` table therefore holds the static (Laplace) gamma: impacts and mergers deform
-  drops far beyond the elastic range.
-- **Relaxation.** Drops now relax from their lattice scaled to the liquid's density (docs/model.md,
-  "the start of relaxation"); before that, drops of more than a few thousand particles kept
-  their lattice density at the centre and imploded when placed. Every number on this page is
-  from runs with the new start.
+  the excess free energy per perimeter, two independent static measures (Laplace section),
+  agree within about 15 % at T 0.4 and within a few per cent at T 0.3. The mode-2 period of a
+  slightly stretched drop implies a gamma about twice as large, near the paper's fit of 5; a
+  three times larger stretch implies less, and the large-amplitude coalescence oscillation
+  matches the 2D formula with the static gamma. The stretched drop also dies out within two
+  periods, several times faster than 4 nu / R^2, and comes to rest deformed (q does not return
+  to 0): at small strains the particle arrangement (the particles carry no thermal motion; T
+  is a field of the model) resists deformation like a soft solid, and that stiffness adds to
+  the capillary force; larger strains rearrange the particles. The `[units]` table therefore
+  holds the static (Laplace) gamma: impacts and mergers deform drops far beyond that range.
+- **Relaxation.** Drops relax from their lattice scaled to the liquid's density (docs/model.md,
+  "the start of relaxation"). Before that change, drops of more than a few thousand particles
+  kept their lattice density at the centre and imploded when placed; the implosion's energy is
+  what made the D 79.2 drop of earlier versions of this page lift off. Every number on this page
+  is from runs with the new start.
 - **The impact.** At the paper's resolution (D 19.8, 484 particles) the drop reaches the density
-  pole at first contact (physics.md §12 records the same for the reference code). The larger
-  drops' rows (impact, walls, accuracy) say what each resolution does; the accuracy page says how
-  much the maximum spread still moves between the two finest levels.
-- **The sweeps** (D 79.2) follow the paper where the rows say pass; where they say miss, the row
-  says in which direction.
-- The oscillation's damping is faster than 4 nu / R^2: the first swing from the stretched start
-  is not small, and the anti-clumping core and the lattice add dissipation the formula lacks.
+  pole at first contact (physics.md §12 records the same for the reference code). At D 39.6 the
+  film is a few particles thick and keeps spreading; at D 79.2 the drop spreads to a first
+  maximum near the paper's time, recoils and spreads again on the wall without lifting off.
+  The wall scan (three strengths at three sizes) did not produce the paper's whole sequence;
+  the paper-sized drop at 0.3 m/s does go through it (docs/impact-notes.md). The accuracy page
+  shows how far the maximum spread still moves between the two finest sizes.
+- **The contact angle** of a drop set down at rest is well above the paper's 100.5 deg: this
+  wall has only the repulsive core, no attraction, so nothing wets it.
+- **The sweeps** (D 79.2): the spread grows with speed and barely changes up to 3x water, as
+  the paper says; its time grows with speed instead of shrinking, lift-off comes at the lower
+  speeds (0.3 and 0.65 m/s) and not at 0.8 m/s, and 10x water reduces the spread by less than the 10 % we
+  read "clearly smaller" as.
 """
 out += ["## Summary", ""] + summary + ["", discussion] + bodies
 open(page, "w").write("\n".join(out) + "\n")
