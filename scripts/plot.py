@@ -93,8 +93,11 @@ def main():
                 tu = h.attrs["time_unit_s"] * 1e3 if "time_unit_s" in h.attrs else None
                 frames.append((x * scale, np.linalg.norm(v, axis=1), kind, h.attrs["time"], tu))
                 vmax = max(vmax, float(np.linalg.norm(v[kind == 0], axis=1).max(initial=0.0)))
-        lo = np.min([fr[0][:, :2].min(axis=0) for fr in frames], axis=0)
-        hi = np.max([fr[0][:, :2].max(axis=0) for fr in frames], axis=0)
+        # Frame the fluid (the wall may be far wider), with a margin.
+        lo = np.min([fr[0][fr[2] == 0, :2].min(axis=0) for fr in frames if (fr[2] == 0).any()], axis=0)
+        hi = np.max([fr[0][fr[2] == 0, :2].max(axis=0) for fr in frames if (fr[2] == 0).any()], axis=0)
+        pad = 0.08 * (hi - lo).max()
+        lo, hi = lo - pad, hi + pad
         for ax, (x, speed, kind, time, tu) in zip(axes.flat, frames):
             fluid = kind == 0
             sc = ax.scatter(x[fluid, 0], x[fluid, 1], c=speed[fluid], s=1, cmap="viridis", vmin=0, vmax=vmax or 1)
