@@ -13,7 +13,7 @@
 //! then renamed: a crash while writing leaves the previous checkpoint whole.
 //! The attribute `complete` is written last.
 
-use super::snapshot::{create_file, rows_by_id, write_column};
+use super::snapshot::{create_file, rows_by_id, write_column, write_then_rename};
 use crate::domain::Domain;
 use crate::particles::{Kind, Particles};
 use hdf5::types::VarLenUnicode;
@@ -104,13 +104,7 @@ pub fn write_checkpoint<const D: usize>(
     clock: &Clock,
     fingerprint: &str,
 ) -> Result<(), String> {
-    let tmp = path.with_extension("h5.tmp");
-    write_file(domain, &tmp, p, clock, fingerprint).map_err(|e| format!("{}: HDF5 error: {e}", tmp.display()))?;
-    if domain.is_root() {
-        std::fs::rename(&tmp, path)
-            .map_err(|e| format!("{}: cannot rename to {}: {e}", tmp.display(), path.display()))?;
-    }
-    Ok(())
+    write_then_rename(domain, path, |tmp| write_file(domain, tmp, p, clock, fingerprint))
 }
 
 fn write_file<const D: usize>(

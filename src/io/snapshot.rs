@@ -40,8 +40,19 @@ pub fn write_snapshot<const D: usize>(
     physics: &Physics<D>,
     meta: &SnapshotMeta,
 ) -> Result<(), String> {
+    write_then_rename(domain, path, |tmp| write_file(domain, tmp, particles, physics, meta))
+}
+
+/// Write an HDF5 file collectively to `<path>.tmp` with `write`, then rename
+/// it to `path` (root only, after every rank closed it): a crash while
+/// writing never leaves a half-written file under the final name.
+pub(crate) fn write_then_rename(
+    domain: &Domain,
+    path: &Path,
+    write: impl FnOnce(&Path) -> hdf5::Result<()>,
+) -> Result<(), String> {
     let tmp = path.with_extension("h5.tmp");
-    write_file(domain, &tmp, particles, physics, meta).map_err(|e| format!("{}: HDF5 error: {e}", tmp.display()))?;
+    write(&tmp).map_err(|e| format!("{}: HDF5 error: {e}", tmp.display()))?;
     if domain.is_root() {
         std::fs::rename(&tmp, path)
             .map_err(|e| format!("{}: cannot rename to {}: {e}", tmp.display(), path.display()))?;
