@@ -2,6 +2,10 @@
 # The whole test suite: setup when needed, then cargo test in release mode
 # (the physics tests run thousands of steps; the command-line tests call mpirun
 # and h5diff), and one closing "N passed, N failed" line.
+#
+#   scripts/test.sh                 the suite (the stress tests in their short variants)
+#   STRESS_LONG=1 scripts/test.sh   also the 10^5-step stress scene in full (+1-2 minutes)
+# The full stress scenes and the limits behind them: scripts/stability.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export HDF5_DIR="${HDF5_DIR:-/usr/lib/x86_64-linux-gnu/hdf5/mpich}"

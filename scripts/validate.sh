@@ -14,14 +14,7 @@
 # measures; accuracy also writes docs/accuracy-cost.md)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-export HDF5_DIR="${HDF5_DIR:-/usr/lib/x86_64-linux-gnu/hdf5/mpich}"
-command -v mpirun >/dev/null || scripts/setup.sh
-cargo build --release --locked --quiet
-bin="$PWD/target/release/dropmpi"
-if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import numpy, h5py, matplotlib" 2>/dev/null; then
-  python3 -m venv .venv && .venv/bin/pip install --quiet numpy h5py matplotlib
-fi
-py=.venv/bin/python
+. scripts/prelude.sh
 reuse="${REUSE:-0}"
 ranks="${RANKS:-2}"
 root=out/validate

@@ -32,6 +32,15 @@ pub struct Diagnostics {
     pub max_density: f64,
     pub n_fluid: u64,
     pub center_of_mass: Vec<f64>,
+    /// Total momentum sum m v of the fluid, excluded particles included (they
+    /// keep the velocity they left the box with): conserved without external
+    /// forces (no wall, no gravity); the stress tests assert it.
+    pub momentum: Vec<f64>,
+    /// Particles excluded from the run (`domain.escape = "exclude"`).
+    pub n_excluded: u64,
+    /// Kinetic plus internal energy the excluded particles carried out of the
+    /// box: total_energy + excluded_energy is the energy-mode budget.
+    pub excluded_energy: f64,
 }
 
 /// Measure the owned particles and reduce over all ranks. `wall_top` is the
@@ -49,6 +58,7 @@ pub fn measure<const D: usize>(
     let mut potential = ExactSum::new();
     let mut mass = ExactSum::new();
     let mut moment = vec![ExactSum::new(); D];
+    let mut momentum = vec![ExactSum::new(); D];
     let (mut x_lo, mut x_hi, mut y_lo, mut y_hi, mut rho_hi) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
@@ -57,6 +67,17 @@ pub fn measure<const D: usize>(
         f64::NEG_INFINITY,
     );
     let mut n_fluid = 0u64;
+    let mut n_excluded = 0u64;
+    let mut excluded_energy = ExactSum::new();
+    for i in (0..p.n_owned).filter(|&i| p.kind[i] == Kind::Excluded) {
+        let m = p.mass[i];
+        excluded_energy.add(0.5 * m * p.velocity[i].norm_squared());
+        excluded_energy.add(m * p.internal_energy[i]);
+        for (sum, v) in momentum.iter_mut().zip(p.velocity[i].iter()) {
+            sum.add(m * v);
+        }
+        n_excluded += 1;
+    }
     for i in (0..p.n_owned).filter(|&i| p.kind[i] == Kind::Fluid) {
         let m = p.mass[i];
         let x = p.position[i];
@@ -79,6 +100,7 @@ pub fn measure<const D: usize>(
         mass.add(m);
         for d in 0..D {
             moment[d].add(m * x[d]);
+            momentum[d].add(m * p.velocity[i][d]);
         }
         let h2 = physics.short.h * physics.short.h;
         let within_h = nl
@@ -100,6 +122,7 @@ pub fn measure<const D: usize>(
     let potential = domain.global_exact_sum(&potential);
     let mass = domain.global_exact_sum(&mass);
     let center_of_mass = moment.iter().map(|m| domain.global_exact_sum(m) / mass).collect();
+    let momentum = momentum.iter().map(|m| domain.global_exact_sum(m)).collect();
     let x_lo = domain.global_min(x_lo);
     let x_hi = domain.global_max(x_hi);
     let y_lo = domain.global_min(y_lo);
@@ -115,6 +138,9 @@ pub fn measure<const D: usize>(
         max_density: domain.global_max(rho_hi),
         n_fluid: domain.global_sum_u64(n_fluid),
         center_of_mass,
+        momentum,
+        n_excluded: domain.global_sum_u64(n_excluded),
+        excluded_energy: domain.global_exact_sum(&excluded_energy),
     }
 }
 

@@ -2,6 +2,7 @@
 //!
 //!   dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT]
 //!   dropmpi check SCENE.toml [--set key.path=value]...
+//!   dropmpi verify FILE...      (snapshots and checkpoints: whole, checksums match)
 //!
 //! Exit codes: 0 done, 1 output (I/O) error, 2 bad input, 3 the run became
 //! unstable, 4 stopped on SIGTERM after writing a checkpoint.
@@ -12,10 +13,12 @@ use dropmpi::scene;
 use std::io::Write;
 use std::path::PathBuf;
 
-const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT]\n       dropmpi check SCENE.toml [--set key.path=value]...";
+const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT]\n       dropmpi check SCENE.toml [--set key.path=value]...\n       dropmpi verify SNAPSHOT_OR_CHECKPOINT.h5...";
 
 struct Args {
     check: bool,
+    /// `dropmpi verify FILE...`: the files.
+    verify: Vec<String>,
     scene: String,
     overrides: Vec<String>,
     output: Option<String>,
@@ -25,6 +28,7 @@ struct Args {
 fn parse_args(raw: &[String]) -> Result<Args, String> {
     let mut args = Args {
         check: false,
+        verify: Vec::new(),
         scene: String::new(),
         overrides: Vec::new(),
         output: None,
@@ -47,6 +51,13 @@ fn parse_args(raw: &[String]) -> Result<Args, String> {
         }
     }
     match positional.as_slice() {
+        [cmd] if cmd == "verify" => return Err("verify needs at least one file".into()),
+        [cmd, files @ ..] if cmd == "verify" => {
+            if !args.overrides.is_empty() || args.output.is_some() || args.restart.is_some() {
+                return Err("verify takes only files".into());
+            }
+            args.verify = files.to_vec();
+        }
         [cmd, file] if cmd == "check" => {
             args.check = true;
             args.scene = file.clone();
@@ -92,6 +103,24 @@ fn real_main(domain: &Domain, raw: &[String]) -> i32 {
             eprintln!("error: {message}");
         }
     };
+    if !args.verify.is_empty() {
+        // Every rank checks (reading only), the root reports: one line per file.
+        let mut bad = false;
+        for file in &args.verify {
+            match dropmpi::io::verify::verify_file(std::path::Path::new(file)) {
+                Ok(summary) => {
+                    if domain.is_root() {
+                        println!("{file}: ok: {summary}");
+                    }
+                }
+                Err(e) => {
+                    bad = true;
+                    report(e);
+                }
+            }
+        }
+        return if bad { 2 } else { 0 };
+    }
     let setup = match scene::load(&args.scene, &args.overrides) {
         Ok(s) => s,
         Err(e) => {

@@ -425,7 +425,12 @@ impl<'d, const D: usize> Simulation<'d, D> {
         // NaN positions count as "moved": rebuild, and the state check reports them.
         let mut moved = if moved2.is_nan() { f64::INFINITY } else { moved2.sqrt() };
         // Excluding a particle changes the lists: every rank rebuilds next.
-        if self.exclude_escaped && self.exclude_escapees() {
+        let excluded = if self.exclude_escaped {
+            self.exclude_escapees()
+        } else {
+            Vec::new()
+        };
+        if !excluded.is_empty() {
             moved = f64::INFINITY;
         }
         self.failure = self.check_state();
@@ -451,10 +456,10 @@ impl<'d, const D: usize> Simulation<'d, D> {
     /// Exclude this rank's fluid particles that have left the domain box:
     /// frozen where they are, they interact with nothing from the next
     /// (rebuilt) list on. A decision on each particle's own state alone, so
-    /// the same on every rank count. Returns whether any was excluded.
-    fn exclude_escapees(&mut self) -> bool {
+    /// the same on every rank count. Returns the indices excluded now.
+    fn exclude_escapees(&mut self) -> Vec<usize> {
         let p = &mut self.particles;
-        let mut any = false;
+        let mut excluded = Vec::new();
         for i in 0..p.n_owned {
             let x = p.position[i];
             if p.kind[i] != Kind::Fluid || x.iter().any(|c| c.is_nan()) {
@@ -468,15 +473,40 @@ impl<'d, const D: usize> Simulation<'d, D> {
                     x.as_slice(),
                     p.velocity[i].norm()
                 );
+                // It keeps its velocity (it no longer moves), so the momentum
+                // and energy it carries out of the box stay in the diagnostics'
+                // budget (momentum_*, excluded_energy); it also keeps its
+                // acceleration for the half kick still due (kick_just_excluded).
                 p.kind[i] = Kind::Excluded;
-                p.velocity[i] = SVector::zeros();
-                p.acceleration[i] = SVector::zeros();
-                p.energy_rate[i] = 0.0;
                 self.excluded += 1;
-                any = true;
+                excluded.push(i);
             }
         }
-        any
+        excluded
+    }
+
+    /// The first half kick of a step, for particles excluded at the end of
+    /// the last one (an excluded particle with a stored acceleration; a
+    /// checkpoint keeps it): their partners' accelerations still hold the
+    /// pair forces from them, so without the reaction, given in the same
+    /// kick, the total momentum would jump. Then they are frozen for good.
+    fn kick_just_excluded(&mut self, half_dt: f64) {
+        let energy_mode = self.physics.energy_mode();
+        let p = &mut self.particles;
+        for i in 0..p.n_owned {
+            if p.kind[i] != Kind::Excluded
+                || (p.acceleration[i] == SVector::<f64, D>::zeros() && p.energy_rate[i] == 0.0)
+            {
+                continue;
+            }
+            let a = p.acceleration[i];
+            p.velocity[i] += a * half_dt;
+            if energy_mode {
+                p.internal_energy[i] += p.energy_rate[i] * half_dt;
+            }
+            p.acceleration[i] = SVector::zeros();
+            p.energy_rate[i] = 0.0;
+        }
     }
 
     /// Will the next step rebuild the neighbour lists? Then a checkpoint
@@ -545,6 +575,9 @@ impl<'d, const D: usize> Simulation<'d, D> {
     pub fn step(&mut self) {
         let dt = self.dt;
         let energy_mode = self.physics.energy_mode();
+        if self.exclude_escaped {
+            self.kick_just_excluded(0.5 * dt);
+        }
         integrate::kick(&mut self.particles, 0.5 * dt, energy_mode);
         integrate::drift(&mut self.particles, dt);
         let rebuild = self.rebuild_next || self.rebalance_due();
@@ -601,6 +634,18 @@ impl<'d, const D: usize> Simulation<'d, D> {
                 p.density[i]
             );
             return Some(("density", detail));
+        }
+        // Energy mode: near the pole the vdW adiabat is steep (T ~ rho/(1 - b rho)
+        // in 2D), so a particle whose density falls from 1.78 to 1.5 cools by
+        // a factor 2.7; without viscosity or conduction to heat it back, T
+        // can reach 0 and below (u < -a rho*), where the pressure turns
+        // negative and the particles clump: garbage, not physics.
+        if self.physics.energy_mode() && !(p.temperature[i] > 0.0) {
+            let detail = format!(
+                "{:.6} fell to or below 0 (energy mode: expansion cooled the particle; material.caloric_density = \"long\" or [conduction] keep it warmer, [thermostat] holds T; docs/stability.md)",
+                p.temperature[i]
+            );
+            return Some(("temperature", detail));
         }
         if (0..D).any(|d| x[d] < self.box_min[d] || x[d] > self.box_max[d]) {
             let detail = format!(
@@ -904,6 +949,31 @@ fn check_wall_overlap<const D: usize>(
     Ok(())
 }
 
+/// The fastest impacts that passed their first contact without a particle
+/// reaching the density stop, by drop diameter: (D, reduced speed U), from
+/// scripts/stability.sh (docs/stability.md; 2D, T 0.4, h 2.5, c_r 100,
+/// Weber-matched units). The next speed tried stopped at first contact.
+/// The limit falls with D: a finer drop meets the wall with a flatter
+/// bottom, closer to a one-dimensional water hammer (docs/stability.md).
+pub const CONTACT_SPEED_LIMITS: [(f64, f64); 4] = [(19.8, 0.9803), (39.6, 0.9252), (79.2, 0.7371), (158.4, 0.6364)];
+
+/// The measured contact-speed limit at drop diameter `d`: interpolated in
+/// log D, held at the end values outside the measured range.
+pub fn contact_speed_limit(d: f64) -> f64 {
+    let t = &CONTACT_SPEED_LIMITS;
+    if !(d > t[0].0) {
+        return t[0].1;
+    }
+    for w in t.windows(2) {
+        let ((d0, u0), (d1, u1)) = (w[0], w[1]);
+        if d <= d1 {
+            let f = (d / d0).ln() / (d1 / d0).ln();
+            return u0 + f * (u1 - u0);
+        }
+    }
+    t[t.len() - 1].1
+}
+
 /// physics.md §12 item 2: compare the wall's barrier with the largest kinetic
 /// energy per particle the scene can produce (initial speed plus the fall).
 fn check_barrier<const D: usize>(
@@ -940,6 +1010,27 @@ fn check_barrier<const D: usize>(
         log::warn!("wall barrier {barrier:.3} is less than 3x the largest kinetic energy per particle {energy:.3}: the whole drop pushes its bottom layer, the wall may leak");
     } else {
         log::info!("wall barrier {barrier:.3} against the largest kinetic energy per particle {energy:.3}");
+    }
+    // After the refusal, so that a refused scene prints its one error line only.
+    for (k, (drop, points)) in scene.drops.iter().zip(drops).enumerate() {
+        let v2: f64 = drop
+            .velocity
+            .as_ref()
+            .map(|v| v.iter().map(|x| x * x).sum())
+            .unwrap_or(0.0);
+        // The speed at first contact: the fall of the drop's bottom to the wall.
+        let (lo, hi) = bounding_box(points);
+        let speed = (v2 + 2.0 * g * (lo[1] - w.y).max(0.0)).sqrt();
+        // The table's D is the disk's diameter; a block's is its width.
+        let diameter = drop.diameter.unwrap_or(hi[0] - lo[0] + drop.spacing);
+        let limit = contact_speed_limit(diameter);
+        // 2 % above: the fall from the placement gap adds a little to a
+        // drop launched at exactly a measured speed.
+        if speed > 1.02 * limit {
+            log::warn!(
+                "drop {k} meets the wall at speed {speed:.3} (reduced), above {limit:.3}, the fastest impact of a drop this size (D {diameter:.1}) that passed first contact in docs/stability.md: expect the run to stop there on the density"
+            );
+        }
     }
     Ok(())
 }
@@ -994,6 +1085,11 @@ fn diagnostics_row<const D: usize>(
     for (name, value) in ["com_x", "com_y", "com_z"].iter().zip(&d.center_of_mass) {
         row.push((name, *value));
     }
+    for (name, value) in ["momentum_x", "momentum_y", "momentum_z"].iter().zip(&d.momentum) {
+        row.push((name, *value));
+    }
+    row.push(("n_excluded", d.n_excluded as f64));
+    row.push(("excluded_energy", d.excluded_energy));
     if D == 2 {
         row.push(("shape_m4", fourfold_of(sim)));
     }

@@ -280,6 +280,21 @@ fn leaving_the_domain_with_escape_exclude_excludes_the_particles() {
     let csv = read_csv(&out.join("diagnostics.csv"));
     let n_fluid = csv["n_fluid"].clone();
     assert_eq!(n_fluid[0] as usize - *n_fluid.last().unwrap() as usize, excluded.len());
+    assert_eq!(*csv["n_excluded"].last().unwrap() as usize, excluded.len());
+    // Each keeps the velocity it left with (moving out, +x), so the momentum
+    // it carried stays in the budget: no wall, no gravity, so it is constant.
+    let v = last.dataset("particles/velocity").unwrap().read_2d::<f64>().unwrap();
+    for &i in &excluded {
+        assert!(v[[i, 0]] > 0.0, "particle {i} has velocity {}", v[[i, 0]]);
+    }
+    let px = &csv["momentum_x"];
+    let drift = px.iter().map(|p| (p - px[0]).abs()).fold(0.0, f64::max);
+    assert!(
+        drift <= 1e-10 * px[0].abs(),
+        "momentum_x drifted by {drift:e} of {}",
+        px[0]
+    );
+    assert!(csv["excluded_energy"].last().unwrap().abs() > 0.0);
 }
 
 /// physics.md §11: the 400-particle block at spacing 0.8 becomes a round drop

@@ -11,17 +11,25 @@
 //!
 //! Written like snapshots (collective MPI-IO, one file) to `<name>.tmp`,
 //! then renamed: a crash while writing leaves the previous checkpoint whole.
-//! The attribute `complete` is written last.
+//! The attribute `complete` is written last. Every dataset carries a
+//! `checksum` and the root attributes an `attributes_checksum`
+//! (`checksum.rs`), checked on reading: a damaged file is refused, never
+//! restarted from silently wrong numbers.
 
+use super::checksum;
 use super::snapshot::{create_file, rows_by_id, write_column, write_then_rename};
+use super::text;
+use super::verify;
 use crate::domain::Domain;
 use crate::particles::{Kind, Particles};
-use hdf5::types::VarLenUnicode;
 use nalgebra::SVector;
 use std::path::Path;
 
-/// Format tag stored in every checkpoint.
-const FORMAT: &str = "dropmpi checkpoint 1";
+/// Format tag stored in every checkpoint: 2 since every dataset carries a
+/// `checksum` and the root the `attributes_checksum` (`checksum.rs`).
+pub const FORMAT: &str = "dropmpi checkpoint 2";
+/// The first format, without checksums: still read (with a warning).
+const FORMAT_1: &str = "dropmpi checkpoint 1";
 
 /// Scene sections a restart may change: they do not enter the physics
 /// (how long to run, where to write, how to split, the relaxation that a
@@ -129,13 +137,8 @@ fn write_file<const D: usize>(
         .map_err(hdf5::Error::from)?;
     let rows = rows.map_err(hdf5::Error::from)?;
     let file = create_file(domain, path)?;
-    let text = |s: &str| -> hdf5::Result<VarLenUnicode> { s.parse().map_err(|_| hdf5::Error::from("text attribute")) };
-    file.new_attr::<VarLenUnicode>()
-        .create("format")?
-        .write_scalar(&text(FORMAT)?)?;
-    file.new_attr::<VarLenUnicode>()
-        .create("scene")?
-        .write_scalar(&text(fingerprint)?)?;
+    text::write(&file, "format", FORMAT)?;
+    text::write(&file, "scene", fingerprint)?;
     file.new_attr::<u64>().create("dimension")?.write_scalar(&(D as u64))?;
     file.new_attr::<u64>().create("step")?.write_scalar(&clock.step)?;
     file.new_attr::<f64>().create("time")?.write_scalar(&clock.time)?;
@@ -149,96 +152,106 @@ fn write_file<const D: usize>(
         .create("box_max")?
         .write(&clock.box_max)?;
     let group = file.create_group("particles")?;
-    let collective = domain.communicator().is_some();
     let (offset, n) = (rows.offset, rows.n_total);
-    write_column(&group, "id", n, offset, &rows.ids(), 1, collective)?;
+    write_column(domain, &group, "id", n, offset, &rows.ids(), 1)?;
     let kind: Vec<u8> = rows.columns(0, 1).iter().map(|&k| k as u8).collect();
-    write_column(&group, "kind", n, offset, &kind, 1, collective)?;
+    write_column(domain, &group, "kind", n, offset, &kind, 1)?;
     let origin: Vec<i32> = rows.columns(1, 1).iter().map(|&o| o as i32).collect();
-    write_column(&group, "origin", n, offset, &origin, 1, collective)?;
-    write_column(&group, "mass", n, offset, &rows.columns(2, 1), 1, collective)?;
-    write_column(&group, "position", n, offset, &rows.columns(3, D), D, collective)?;
-    write_column(&group, "velocity", n, offset, &rows.columns(3 + D, D), D, collective)?;
+    write_column(domain, &group, "origin", n, offset, &origin, 1)?;
+    write_column(domain, &group, "mass", n, offset, &rows.columns(2, 1), 1)?;
+    write_column(domain, &group, "position", n, offset, &rows.columns(3, D), D)?;
+    write_column(domain, &group, "velocity", n, offset, &rows.columns(3 + D, D), D)?;
     write_column(
+        domain,
         &group,
         "internal_energy",
         n,
         offset,
         &rows.columns(3 + 2 * D, 1),
         1,
-        collective,
     )?;
     write_column(
+        domain,
         &group,
         "acceleration",
         n,
         offset,
         &rows.columns(4 + 2 * D, D),
         D,
-        collective,
     )?;
-    write_column(
-        &group,
-        "energy_rate",
-        n,
-        offset,
-        &rows.columns(4 + 3 * D, 1),
-        1,
-        collective,
-    )?;
+    write_column(domain, &group, "energy_rate", n, offset, &rows.columns(4 + 3 * D, 1), 1)?;
+    file.new_attr::<u64>()
+        .create("attributes_checksum")?
+        .write_scalar(&clock_checksum(D as u64, clock, fingerprint))?;
     // Last: a file without this mark was not finished.
     file.new_attr::<u8>().create("complete")?.write_scalar(&1u8)?;
     Ok(())
 }
 
+/// The checksum of the root attributes a restart uses (dimension, step,
+/// time, dt, box corners, the scene fingerprint): a flipped bit in `time`
+/// would otherwise restart at a silently wrong time.
+pub(crate) fn clock_checksum(dimension: u64, clock: &Clock, fingerprint: &str) -> u64 {
+    let mut words = vec![dimension, clock.step, clock.time.to_bits(), clock.dt.to_bits()];
+    words.extend(clock.box_min.iter().map(|x| x.to_bits()));
+    words.extend(clock.box_max.iter().map(|x| x.to_bits()));
+    words.extend(fingerprint.bytes().map(u64::from));
+    checksum::partial(&words, 0)
+}
+
 /// Read a checkpoint for a restart of the scene whose fingerprint is
 /// `fingerprint` (every rank reads the whole file). Every way a file can be
 /// wrong (not HDF5, cut short, unfinished, another scene or dimension,
-/// inconsistent shapes) is one clear message.
+/// inconsistent shapes, a checksum that does not match) is one clear message.
 pub fn read_checkpoint<const D: usize>(path: &Path, fingerprint: &str) -> Result<Restart<D>, String> {
+    read::<D>(path, Some(fingerprint))
+}
+
+/// The checkpoint's dimension, after its format and `complete` mark were checked.
+pub(crate) fn open_checked(path: &Path) -> Result<(hdf5::File, u64, bool), String> {
     let here = path.display();
-    let file = hdf5::File::open(path)
-        .map_err(|e| format!("{here}: cannot be read as an HDF5 file (missing, cut short or not a checkpoint): {e}"))?;
-    let text_attr = |name: &str| -> Result<String, String> {
-        file.attr(name)
-            .and_then(|a| a.read_scalar::<VarLenUnicode>())
-            .map(|v| v.as_str().to_string())
-            .map_err(|_| format!("{here}: no '{name}' attribute: not a dropmpi checkpoint"))
+    let file = verify::open(path)?;
+    let format = verify::text_attr(&file, path, "format")
+        .map_err(|e| format!("{e}: not a dropmpi checkpoint (or a damaged one)"))?;
+    let checksums = match format.as_str() {
+        FORMAT => true,
+        FORMAT_1 => false,
+        _ => {
+            return Err(format!(
+                "{here}: not a dropmpi checkpoint (its format is {}, expected '{FORMAT}')",
+                verify::quoted(&format)
+            ))
+        }
     };
-    if text_attr("format")? != FORMAT {
-        return Err(format!("{here}: not a '{FORMAT}' file"));
-    }
     let complete = file.attr("complete").and_then(|a| a.read_scalar::<u8>()).unwrap_or(0);
     if complete != 1 {
         return Err(format!(
             "{here}: the checkpoint was not finished (no 'complete' mark): it was cut short"
         ));
     }
-    let u64_attr = |name: &str| -> Result<u64, String> {
-        file.attr(name)
-            .and_then(|a| a.read_scalar::<u64>())
-            .map_err(|e| format!("{here}: attribute '{name}': {e}"))
-    };
+    let dimension = verify::u64_attr(&file, path, "dimension")?;
+    if dimension != 2 && dimension != 3 {
+        return Err(format!("{here}: attribute 'dimension' is {dimension}, not 2 or 3"));
+    }
+    Ok((file, dimension, checksums))
+}
+
+/// Read and check a checkpoint; with a fingerprint, it must be that scene's.
+pub(crate) fn read<const D: usize>(path: &Path, fingerprint: Option<&str>) -> Result<Restart<D>, String> {
+    let here = path.display();
+    let (file, dimension, checksums) = open_checked(path)?;
+    if dimension != D as u64 {
+        return Err(format!("{here}: a {dimension}D checkpoint cannot restart a {D}D scene"));
+    }
+    if !checksums {
+        log::warn!("{here}: an older checkpoint ('{FORMAT_1}') without checksums: its contents cannot be verified");
+    }
+    let stored = verify::text_attr(&file, path, "scene")?;
     let f64_attr = |name: &str| -> Result<f64, String> {
         file.attr(name)
             .and_then(|a| a.read_scalar::<f64>())
             .map_err(|e| format!("{here}: attribute '{name}': {e}"))
     };
-    let dimension = u64_attr("dimension")?;
-    if dimension != D as u64 {
-        return Err(format!("{here}: a {dimension}D checkpoint cannot restart a {D}D scene"));
-    }
-    let stored = text_attr("scene")?;
-    if stored != fingerprint {
-        let parse = |s: &str| s.parse::<toml::Table>().map(toml::Value::Table);
-        let why = match (parse(&stored), parse(fingerprint)) {
-            (Ok(a), Ok(b)) => first_difference(&a, &b, "").unwrap_or_else(|| "the scenes differ".into()),
-            _ => "the scenes differ".into(),
-        };
-        return Err(format!(
-            "{here}: comes from another scene ({why}); a restart may change only [run], [output], [checkpoint], [decomposition], [relax] and units.end"
-        ));
-    }
     let corner = |name: &str| -> Result<Vec<f64>, String> {
         let v = file
             .attr(name)
@@ -254,52 +267,45 @@ pub fn read_checkpoint<const D: usize>(path: &Path, fingerprint: &str) -> Result
         }
     };
     let clock = Clock {
-        step: u64_attr("step")?,
+        step: verify::u64_attr(&file, path, "step")?,
         time: f64_attr("time")?,
         dt: f64_attr("dt")?,
         box_min: corner("box_min")?,
         box_max: corner("box_max")?,
     };
-    let column = |name: &str, width: usize| -> Result<Vec<f64>, String> {
-        let ds = file
-            .dataset(&format!("particles/{name}"))
-            .map_err(|e| format!("{here}: dataset particles/{name}: {e}"))?;
-        let shape = ds.shape();
-        let expected_width = if width == 1 {
-            shape.len() == 1
-        } else {
-            shape.len() == 2 && shape[1] == width
-        };
-        if !expected_width {
+    if checksums {
+        let stored_sum = verify::u64_attr(&file, path, "attributes_checksum")?;
+        if stored_sum != clock_checksum(dimension, &clock, &stored) {
             return Err(format!(
-                "{here}: dataset particles/{name} has shape {shape:?}, expected width {width}"
+                "{here}: the root attributes (step, time, dt, box, scene) do not match their checksum 'attributes_checksum': the file is damaged"
             ));
         }
-        ds.read_raw::<f64>()
-            .map_err(|e| format!("{here}: dataset particles/{name} cannot be read (cut short?): {e}"))
-    };
-    let ids = file
-        .dataset("particles/id")
-        .and_then(|d| d.read_raw::<u64>())
-        .map_err(|e| format!("{here}: dataset particles/id: {e}"))?;
+    }
+    if let Some(fingerprint) = fingerprint {
+        if stored != fingerprint {
+            let parse = |s: &str| s.parse::<toml::Table>().map(toml::Value::Table);
+            let why = match (parse(&stored), parse(fingerprint)) {
+                (Ok(a), Ok(b)) => first_difference(&a, &b, "").unwrap_or_else(|| "the scenes differ".into()),
+                _ => "the scenes differ".into(),
+            };
+            return Err(format!(
+                "{here}: comes from another scene ({why}); a restart may change only [run], [output], [checkpoint], [decomposition], [relax] and units.end"
+            ));
+        }
+    }
+    let ids: Vec<u64> = verify::dataset(&file, path, "id", 1, checksums)?;
     let n = ids.len();
     if ids.iter().enumerate().any(|(k, &id)| id != k as u64) {
         return Err(format!("{here}: the ids are not 0..{n} in row order"));
     }
-    let kind = file
-        .dataset("particles/kind")
-        .and_then(|d| d.read_raw::<u8>())
-        .map_err(|e| format!("{here}: dataset particles/kind: {e}"))?;
-    let origin = file
-        .dataset("particles/origin")
-        .and_then(|d| d.read_raw::<i32>())
-        .map_err(|e| format!("{here}: dataset particles/origin: {e}"))?;
-    let mass = column("mass", 1)?;
-    let position = column("position", D)?;
-    let velocity = column("velocity", D)?;
-    let energy = column("internal_energy", 1)?;
-    let acceleration = column("acceleration", D)?;
-    let energy_rate = column("energy_rate", 1)?;
+    let kind: Vec<u8> = verify::dataset(&file, path, "kind", 1, checksums)?;
+    let origin: Vec<i32> = verify::dataset(&file, path, "origin", 1, checksums)?;
+    let mass: Vec<f64> = verify::dataset(&file, path, "mass", 1, checksums)?;
+    let position: Vec<f64> = verify::dataset(&file, path, "position", D, checksums)?;
+    let velocity: Vec<f64> = verify::dataset(&file, path, "velocity", D, checksums)?;
+    let energy: Vec<f64> = verify::dataset(&file, path, "internal_energy", 1, checksums)?;
+    let acceleration: Vec<f64> = verify::dataset(&file, path, "acceleration", D, checksums)?;
+    let energy_rate: Vec<f64> = verify::dataset(&file, path, "energy_rate", 1, checksums)?;
     for (name, len, per) in [
         ("kind", kind.len(), 1),
         ("origin", origin.len(), 1),

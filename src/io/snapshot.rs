@@ -2,15 +2,37 @@
 //! rank writes its own rows of `/particles/*` into one file, in global-id
 //! order (row k is particle k), so files from any rank count compare with
 //! plain `h5diff`. Written to `<name>.tmp` and renamed, so a crash never
-//! leaves a half-written snapshot under the final name.
+//! leaves a half-written snapshot under the final name. Every dataset
+//! carries a rank-count independent `checksum` (`checksum.rs`).
 
+use super::checksum::{self, Bits};
+use super::text;
 use crate::domain::slabs::{id_block, id_block_owner};
 use crate::domain::Domain;
 use crate::particles::Particles;
 use crate::physics::Physics;
-use hdf5::types::VarLenUnicode;
 use ndarray::{s, Array2};
 use std::path::Path;
+
+/// Format tag stored in every snapshot (since datasets carry checksums).
+pub const FORMAT: &str = "dropmpi snapshot 1";
+
+/// The checksum of a snapshot's root attributes (step, time, dimension,
+/// units and the unit scales): `attributes_checksum`.
+pub(crate) fn attributes_checksum(
+    step: u64,
+    time: f64,
+    dimension: u64,
+    units: &str,
+    scales: Option<(f64, f64)>,
+) -> u64 {
+    let mut words = vec![step, time.to_bits(), dimension];
+    if let Some((l, t)) = scales {
+        words.extend([l.to_bits(), t.to_bits()]);
+    }
+    words.extend(units.bytes().map(u64::from));
+    checksum::partial(&words, 0)
+}
 
 /// Attributes stored at the file root.
 #[derive(Clone, Debug)]
@@ -22,13 +44,24 @@ pub struct SnapshotMeta {
     pub time_unit_s: Option<f64>,
 }
 
+/// Create an HDF5 file (collectively under MPI) in the file format of HDF5
+/// 1.8 and later: its superblock, object headers (with the attributes in
+/// them) and heaps carry checksums, so HDF5 reports damaged metadata as an
+/// error. In the default (1.0) format nothing is checked, and HDF5 1.10.8
+/// decodes a damaged attribute message past its buffer: tests/files.rs's
+/// byte scans found a segfault in `H5Aopen` (a flipped byte of a dataspace
+/// size in a checksum attribute's header).
 pub(crate) fn create_file(domain: &Domain, path: &Path) -> hdf5::Result<hdf5::File> {
+    use mpi::raw::AsRaw;
+    let comm = domain.communicator().map(|c| c.as_raw());
     let mut builder = hdf5::FileBuilder::new();
-    if let Some(comm) = domain.communicator() {
-        use mpi::raw::AsRaw;
-        let raw = comm.as_raw();
-        builder.with_fapl(|p| p.mpio(raw, None));
-    }
+    builder.with_fapl(|p| {
+        p.libver_v18();
+        if let Some(raw) = comm {
+            p.mpio(raw, None);
+        }
+        p
+    });
     builder.create(path)
 }
 
@@ -186,6 +219,7 @@ fn write_file<const D: usize>(
     let rows = rows.map_err(hdf5::Error::from)?;
 
     let file = create_file(domain, path)?;
+    text::write(&file, "format", FORMAT)?;
     let attr_f64 =
         |name: &str, value: f64| -> hdf5::Result<()> { file.new_attr::<f64>().create(name)?.write_scalar(&value) };
     attr_f64("time", meta.time)?;
@@ -199,61 +233,59 @@ fn write_file<const D: usize>(
         }
         _ => "reduced".to_string(),
     };
-    let text: VarLenUnicode = units_text.parse().map_err(|_| hdf5::Error::from("units text"))?;
-    file.new_attr::<VarLenUnicode>().create("units")?.write_scalar(&text)?;
+    text::write(&file, "units", &units_text)?;
+    let units = meta.length_unit_m.zip(meta.time_unit_s);
+    file.new_attr::<u64>()
+        .create("attributes_checksum")?
+        .write_scalar(&attributes_checksum(meta.step, meta.time, D as u64, &units_text, units))?;
 
     let group = file.create_group("particles")?;
-    let collective = domain.communicator().is_some();
     let (offset, n_total) = (rows.offset, rows.n_total);
-    write_column(&group, "id", n_total, offset, &rows.ids(), 1, collective)?;
+    write_column(domain, &group, "id", n_total, offset, &rows.ids(), 1)?;
     let kind: Vec<u8> = rows.columns(0, 1).iter().map(|&k| k as u8).collect();
-    write_column(&group, "kind", n_total, offset, &kind, 1, collective)?;
+    write_column(domain, &group, "kind", n_total, offset, &kind, 1)?;
     let origin: Vec<i32> = rows.columns(1, 1).iter().map(|&o| o as i32).collect();
-    write_column(&group, "origin", n_total, offset, &origin, 1, collective)?;
-    write_column(&group, "position", n_total, offset, &rows.columns(2, D), D, collective)?;
-    write_column(
-        &group,
-        "velocity",
-        n_total,
-        offset,
-        &rows.columns(2 + D, D),
-        D,
-        collective,
-    )?;
+    write_column(domain, &group, "origin", n_total, offset, &origin, 1)?;
+    write_column(domain, &group, "position", n_total, offset, &rows.columns(2, D), D)?;
+    write_column(domain, &group, "velocity", n_total, offset, &rows.columns(2 + D, D), D)?;
     for (k, name) in ["density", "pressure", "temperature", "internal_energy"]
         .iter()
         .enumerate()
     {
         write_column(
+            domain,
             &group,
             name,
             n_total,
             offset,
             &rows.columns(2 + 2 * D + k, 1),
             1,
-            collective,
         )?;
     }
     Ok(())
 }
 
 /// Create dataset `name` of `n_total` rows and `width` columns (1: a plain
-/// column) in `group` and write this rank's rows from `offset`.
-pub(crate) fn write_column<T: hdf5::H5Type>(
+/// column) in `group`, write this rank's rows from `offset`, and attach the
+/// dataset's checksum (`checksum.rs`: this rank's partial sum, summed over
+/// the ranks, so every rank writes the same value). Collective.
+pub(crate) fn write_column<T: hdf5::H5Type + Bits>(
+    domain: &Domain,
     group: &hdf5::Group,
     name: &str,
     n_total: usize,
     offset: usize,
     data: &[T],
     width: usize,
-    collective: bool,
 ) -> hdf5::Result<()> {
     let ds = if width == 1 {
         group.new_dataset::<T>().shape([n_total]).create(name)?
     } else {
         group.new_dataset::<T>().shape([n_total, width]).create(name)?
     };
-    write_rows(&ds, offset, data, width, collective)
+    write_rows(&ds, offset, data, width, domain.communicator().is_some())?;
+    let sum = domain.global_sum_u64(checksum::partial(data, (offset * width) as u64));
+    ds.new_attr::<u64>().create(checksum::ATTRIBUTE)?.write_scalar(&sum)
 }
 
 /// Write this rank's rows `offset..offset + data.len() / width` of a dataset
@@ -276,7 +308,7 @@ fn write_rows<T: hdf5::H5Type>(
     let (file_space, memory_space) = if rows == 0 {
         let memory = Dataspace::try_new(1)?;
         // SAFETY: both ids belong to dataspaces alive in this scope.
-        if unsafe { H5Sselect_none(full.id()) < 0 || H5Sselect_none(memory.id()) < 0 } {
+        if hdf5::sync::sync(|| unsafe { H5Sselect_none(full.id()) < 0 || H5Sselect_none(memory.id()) < 0 }) {
             return Err(hdf5::Error::from("cannot select no rows"));
         }
         (full, memory)
@@ -297,7 +329,10 @@ fn write_rows<T: hdf5::H5Type>(
     };
     // SAFETY: the ids come from live hdf5 objects; the buffer holds
     // rows x width elements of T, matching the memory space (or none is read).
-    let status = unsafe {
+    // Under the hdf5 crate's lock, like its own calls: HDF5 is not
+    // thread-safe, and two threads writing files at once (tests running
+    // scenes in-process) crashed it.
+    let status = hdf5::sync::sync(|| unsafe {
         let transfer = H5Pcreate(*H5P_CLS_DATASET_XFER);
         if transfer < 0 {
             return Err(hdf5::Error::from("cannot create a transfer property list"));
@@ -315,8 +350,8 @@ fn write_rows<T: hdf5::H5Type>(
             buffer.cast(),
         );
         H5Pclose(transfer);
-        status
-    };
+        Ok(status)
+    })?;
     if status < 0 {
         return Err(hdf5::Error::from(format!(
             "writing rows {offset}..{} of {} failed",

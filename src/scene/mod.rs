@@ -99,29 +99,36 @@ fn toml_error(text: &str, err: &toml::de::Error) -> SceneError {
     let mut key = String::from("(scene)");
     let mut line_no = 0;
     if let Some(span) = err.span() {
-        let start = span.start.min(text.len());
+        // The span may start inside a multi-byte character of a damaged file.
+        let mut start = span.start.min(text.len());
+        while !text.is_char_boundary(start) {
+            start -= 1;
+        }
         line_no = text[..start].matches('\n').count() + 1;
-        let section = text[..start]
-            .lines()
-            .rev()
-            .map(str::trim)
-            .find(|l| l.starts_with('['))
-            .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
-        let line = text[start..].lines().next().unwrap_or("");
-        let full_line = text[..start].rsplit('\n').next().unwrap_or("").to_string() + line;
-        let name = full_line
-            .split('=')
-            .next()
-            .unwrap_or("")
-            .trim()
-            .trim_matches(|c| c == '[' || c == ']')
-            .trim();
-        key = match (section, full_line.contains('=')) {
-            (Some(s), true) => format!("{s}.{name}"),
-            (Some(s), false) => s,
-            (None, true) => name.to_string(),
-            (None, false) => key,
+        let line_start = text[..start].rfind('\n').map(|k| k + 1).unwrap_or(0);
+        let full_line = text[line_start..].lines().next().unwrap_or("");
+        let header = |l: &str| l.trim().trim_matches(|c| c == '[' || c == ']').trim().to_string();
+        let name = full_line.split('=').next().unwrap_or("").trim();
+        let candidate = if full_line.trim_start().starts_with('[') {
+            // A table header: the table is the key.
+            header(full_line)
+        } else {
+            let section = text[..line_start]
+                .lines()
+                .rev()
+                .map(str::trim)
+                .find(|l| l.starts_with('['))
+                .map(header);
+            match (section, full_line.contains('=')) {
+                (Some(s), true) if !s.is_empty() => format!("{s}.{name}"),
+                (Some(s), false) => s,
+                (_, true) => name.to_string(),
+                (None, false) => String::new(),
+            }
         };
+        if !candidate.is_empty() {
+            key = candidate;
+        }
     }
     let message = if line_no > 0 {
         format!("line {line_no}: {}", err.message())
@@ -224,5 +231,16 @@ mod tests {
         assert_eq!((scene.run.steps, scene.run.end_time), (None, Some(2.5)));
         let back = parse(SCENE, &["run.end_time=2.5".to_string(), "run.steps=7".to_string()]).unwrap();
         assert_eq!((back.run.steps, back.run.end_time), (Some(7), None));
+    }
+
+    #[test]
+    fn an_unknown_section_from_set_is_named() {
+        // Fuzzing: `--set x.drop=-1` gave an error with an empty key.
+        let e = parse(SCENE, &["x.drop=-1".to_string()]).unwrap_err();
+        assert_eq!(e.key, "x", "{e}");
+        let e = parse(&format!("{SCENE}[nonsense]\na = 1\n"), &[]).unwrap_err();
+        assert_eq!(e.key, "nonsense", "{e}");
+        let e = parse(&format!("{SCENE}[material]\ntemprature = 1\n"), &[]).unwrap_err();
+        assert_eq!(e.key, "material.temprature", "{e}");
     }
 }

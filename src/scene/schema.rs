@@ -107,10 +107,20 @@ pub struct Run {
     /// (default 0.99; physics.md §10 allows a scene policy).
     #[serde(default = "default_density_limit")]
     pub density_limit: f64,
+    /// The most particles (drops and wall, as estimated before any is made)
+    /// the scene may have: a guard against a typo such as a diameter of 1e6.
+    #[serde(default = "default_max_particles")]
+    pub max_particles: u64,
 }
 
 fn default_density_limit() -> f64 {
     0.99
+}
+
+/// Default of `run.max_particles`: every rank builds the whole initial
+/// state (about 200 bytes a particle), so 10 million is about 2 GB per rank.
+pub fn default_max_particles() -> u64 {
+    10_000_000
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]

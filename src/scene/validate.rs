@@ -55,6 +55,32 @@ fn vector(key: &str, values: &[f64], dimension: usize) -> Result<(), SceneError>
     Ok(())
 }
 
+/// Coordinates (drop centres and gaps, the wall's extent, the domain box)
+/// must lie within this many smoothing lengths h of the origin: beyond it
+/// a lattice of spacing about h/3 loses its shape in f64 (at 1e15 the
+/// spacing 0.8 rounds to multiples of 0.125; at 1e300 a drop collapses to a
+/// line) and the neighbour grid's cell keys overflow.
+pub const MAX_COORDINATE_IN_H: f64 = 1e5;
+
+/// The largest speed a drop may start with (reduced units; the liquid's
+/// sound speed is about 5 at T 0.4): beyond it the kinetic energy is
+/// meaningless, and at 1e155 it overflows.
+pub const MAX_SPEED: f64 = 1e3;
+
+fn within_reach(key: &str, values: &[f64], h: f64) -> Result<(), SceneError> {
+    let limit = MAX_COORDINATE_IN_H * h;
+    match values.iter().find(|v| !(v.abs() <= limit)) {
+        Some(v) => Err(err(
+            key,
+            format!("{v} is farther than {MAX_COORDINATE_IN_H:.0e} h = {limit:e} from the origin"),
+            &format!(
+                "coordinates within +-{limit:e} ({MAX_COORDINATE_IN_H:.0e} material.h: farther out the lattice loses precision and the cell grid overflows)"
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 fn range_pair(key: &str, values: &[f64]) -> Result<(), SceneError> {
     if values.len() != 2 || !(values[0] < values[1]) || values.iter().any(|v| !v.is_finite()) {
         return Err(err(
@@ -64,6 +90,63 @@ fn range_pair(key: &str, values: &[f64]) -> Result<(), SceneError> {
         ));
     }
     Ok(())
+}
+
+/// The barrier check (`wall::wall_barrier`) may sum at most this many core
+/// terms (a few seconds); the paper's wall sums 1.6e5 in 2D, 2.7e7 in 3D.
+pub const MAX_BARRIER_TERMS: f64 = 1e9;
+
+/// Particles of a drop as estimated from its size, before any is made
+/// (in f64: a block's counts may overflow an integer product).
+pub fn estimated_drop_particles(dimension: usize, drop: &Drop) -> f64 {
+    match drop.shape {
+        Shape::Block => drop
+            .n
+            .as_ref()
+            .map(|n| n.iter().map(|&k| k as f64).product())
+            .unwrap_or(0.0),
+        Shape::Disk => {
+            let cells = drop.diameter.unwrap_or(0.0) / drop.spacing;
+            if dimension == 2 {
+                std::f64::consts::FRAC_PI_4 * cells * cells
+            } else {
+                std::f64::consts::FRAC_PI_6 * cells * cells * cells
+            }
+        }
+    }
+}
+
+/// Particles of a wall (as `wall::wall_particles` makes them, in f64).
+pub fn estimated_wall_particles(dimension: usize, wall: &WallSection) -> f64 {
+    let count = |r: &[f64]| ((r[1] - r[0]) / wall.spacing).floor() + 1.0;
+    let nz = match (&wall.z, dimension) {
+        (Some(z), 3) => count(z),
+        _ => 1.0,
+    };
+    wall.rows as f64 * count(&wall.x) * nz
+}
+
+/// Core terms the barrier check sums: sample offsets x normal steps x the
+/// wall patch (the loops of `wall::wall_barrier`, in f64).
+pub fn barrier_terms(dimension: usize, wall: &WallSection) -> f64 {
+    let s = wall.spacing;
+    let columns = 2.0 * ((wall.range / s).ceil() + 2.0) + 1.0;
+    let rows = wall.rows as f64;
+    let patch = rows * if dimension == 3 { columns * columns } else { columns };
+    let depth = 2.0 * wall.range + (rows - 1.0) * s * super::wall::ROW_GAP_FRACTION;
+    let steps = (depth / 0.005).ceil() + 1.0;
+    let samples = if dimension == 3 { 256.0 } else { 16.0 };
+    samples * steps * patch
+}
+
+fn too_many(key: &str, what: &str, estimate: f64, limit: u64) -> SceneError {
+    err(
+        key,
+        format!("{what} about {estimate:.3e} particles, more than run.max_particles = {limit}"),
+        &format!(
+            "at most {limit} particles in the scene (drops and wall; raise run.max_particles if so many are meant: every rank builds the whole initial state, about 200 bytes a particle)"
+        ),
+    )
 }
 
 /// The spacings whose lattice density lies between the liquid spinodal and
@@ -115,6 +198,14 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
             "run.density_limit",
             format!("{} is outside (0, 1)", scene.run.density_limit),
             "a fraction of the pole density 1/b in (0, 1), default 0.99",
+        ));
+    }
+    let max_particles = scene.run.max_particles;
+    if max_particles == 0 {
+        return Err(err(
+            "run.max_particles",
+            "is 0".into(),
+            "a whole number >= 1 (default 10000000)",
         ));
     }
     // ---- material ----
@@ -237,8 +328,12 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
             return Err(err("wall.rows", "is 0".into(), "a whole number >= 1"));
         }
         range_pair("wall.x", &w.x)?;
+        within_reach("wall.x", &w.x, m.h)?;
         match (&w.z, d) {
-            (Some(z), 3) => range_pair("wall.z", z)?,
+            (Some(z), 3) => {
+                range_pair("wall.z", z)?;
+                within_reach("wall.z", z, m.h)?;
+            }
             (None, 3) => return Err(err("wall.z", "is missing in a 3D scene".into(), "[min, max] along z")),
             (Some(_), _) => {
                 return Err(err(
@@ -251,6 +346,25 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
         }
         if !w.y.is_finite() {
             return Err(err("wall.y", "is not finite".into(), "a finite number"));
+        }
+        within_reach("wall.y", &[w.y], m.h)?;
+        let wall_particles = estimated_wall_particles(d, w);
+        if !(wall_particles <= max_particles as f64) {
+            return Err(too_many("wall", "gives", wall_particles, max_particles));
+        }
+        let terms = barrier_terms(d, w);
+        if !(terms <= MAX_BARRIER_TERMS) {
+            return Err(err(
+                "wall",
+                format!(
+                    "the barrier check would sum {terms:.2e} core terms (rows {}, range/spacing {:.3})",
+                    w.rows,
+                    w.range / w.spacing
+                ),
+                &format!(
+                    "at most {MAX_BARRIER_TERMS:.0e} terms: fewer wall.rows or a wall.range of a few wall.spacing (the paper's wall: 2 rows, range 1, spacing 0.4)"
+                ),
+            ));
         }
     }
     if let Some(g) = &scene.gravity {
@@ -281,6 +395,8 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
     if let Some(dom) = &scene.domain {
         vector("domain.min", &dom.min, d)?;
         vector("domain.max", &dom.max, d)?;
+        within_reach("domain.min", &dom.min, m.h)?;
+        within_reach("domain.max", &dom.max, m.h)?;
         if dom.min.iter().zip(&dom.max).any(|(a, b)| !(a < b)) {
             return Err(err(
                 "domain",
@@ -301,8 +417,17 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
     for (k, drop) in scene.drops.iter().enumerate() {
         let key = |name: &str| format!("drop.{k}.{name}");
         vector(&key("center"), &drop.center, d)?;
+        within_reach(&key("center"), &drop.center, m.h)?;
         if let Some(v) = &drop.velocity {
             vector(&key("velocity"), v, d)?;
+            let speed = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if !(speed <= MAX_SPEED) {
+                return Err(err(
+                    &key("velocity"),
+                    format!("has the speed {speed:e}"),
+                    &format!("a speed of at most {MAX_SPEED} (reduced units; the liquid's sound speed is about 5)"),
+                ));
+            }
         }
         positive(&key("spacing"), drop.spacing)?;
         if !(drop.stretch >= 0.5 && drop.stretch <= 2.0) {
@@ -314,13 +439,16 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
         }
         if let Some((lo, hi)) = window {
             if !(drop.spacing > lo && drop.spacing < hi) {
-                let rho = lattice_density(d, drop.spacing, m.h, m.mass);
+                // The lattice sum reaches h/spacing sites each way: only
+                // for a spacing near the window (inside it, above 0.05 h).
+                let density = if drop.spacing >= 0.05 * m.h {
+                    format!("a lattice density {:.4}", lattice_density(d, drop.spacing, m.h, m.mass))
+                } else {
+                    format!("h/spacing = {:.3e}, a lattice density", m.h / drop.spacing)
+                };
                 return Err(err(
                     &key("spacing"),
-                    format!(
-                        "{} gives a lattice density {rho:.4} outside the liquid window",
-                        drop.spacing
-                    ),
+                    format!("{} gives {density} outside the liquid window", drop.spacing),
                     &format!(
                         "{lo:.4} < spacing < {hi:.4} at T = {}, h = {} (density between the spinodal {:.4} and 0.99/b)",
                         m.temperature,
@@ -393,7 +521,33 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
         }
         if let Some(gap) = drop.gap {
             non_negative(&key("gap"), gap)?;
+            within_reach(&key("gap"), &[gap], m.h)?;
         }
+    }
+    // ---- size: refused before any particle is made ----
+    let mut total = scene
+        .wall
+        .as_ref()
+        .map(|w| estimated_wall_particles(d, w))
+        .unwrap_or(0.0);
+    for (k, drop) in scene.drops.iter().enumerate() {
+        let n = estimated_drop_particles(d, drop);
+        if !(n <= max_particles as f64) {
+            let key = match drop.shape {
+                Shape::Block => format!("drop.{k}.n"),
+                Shape::Disk => format!("drop.{k}.diameter"),
+            };
+            return Err(too_many(&key, "gives", n, max_particles));
+        }
+        total += n;
+    }
+    if !(total <= max_particles as f64) {
+        return Err(too_many(
+            "run.max_particles",
+            "the drops and the wall have",
+            total,
+            max_particles,
+        ));
     }
     // ---- units ----
     let unit_map = match scene.units.clone() {
@@ -485,6 +639,11 @@ pub fn initial_step_limit(scene: &Scene, eos: &VdwEos, rho_liquid: f64) -> f64 {
             limit = limit.min(0.125 * h_e * h_e / nu);
         }
     }
+    // The conduction limit of integrate::step_limit, at the liquid density.
+    if let Some(c) = scene.conduction.as_ref().filter(|c| c.kappa > 0.0) {
+        let heat_capacity = 0.5 * scene.dimension as f64 * m.k;
+        limit = limit.min(0.125 * h_e * h_e * rho_liquid * heat_capacity / c.kappa);
+    }
     limit
 }
 
@@ -567,6 +726,33 @@ fn resolve_units(scene: &mut Scene, u: &Units, rho_liquid: f64) -> Result<UnitMa
         rho_liquid,
         gamma,
     );
+    // Physical values at the ends of the f64 range can make a derived one
+    // overflow or vanish (e.g. a speed of 1e300 m/s): refuse those.
+    for (name, value) in [
+        ("reduced speed", map.speed),
+        ("reduced gravity", map.gravity),
+        ("reduced kinematic viscosity", map.kinematic_viscosity),
+        ("length unit", map.length),
+        ("time unit", map.time),
+    ] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(err(
+                "units",
+                format!(
+                    "the derived {name} is {value:e} (We {:e}, Re {:e}, Bo {:e})",
+                    map.weber, map.reynolds, map.bond
+                ),
+                "physical values whose dimensionless groups and reduced values are finite and positive",
+            ));
+        }
+    }
+    if map.speed > MAX_SPEED {
+        return Err(err(
+            "units.speed",
+            format!("'{}' gives the reduced speed {:e}", u.speed, map.speed),
+            &format!("a speed whose reduced value is at most {MAX_SPEED} (the liquid's sound speed is about 5)"),
+        ));
+    }
     // Write the derived values into the scene (so scene.toml is complete).
     let mut velocity = vec![0.0; d];
     velocity[1] = -map.speed;
@@ -594,6 +780,13 @@ fn resolve_units(scene: &mut Scene, u: &Units, rho_liquid: f64) -> Result<UnitMa
     if let Some(end) = &u.end {
         let end_s = units::parse_quantity("units.end", end, Quantity::Time)?;
         let reduced_end = end_s / map.time;
+        if !reduced_end.is_finite() {
+            return Err(err(
+                "units.end",
+                format!("'{end}' is {reduced_end:e} reduced time units"),
+                "a simulated time that is finite in reduced units",
+            ));
+        }
         if scene.run.steps.is_some() {
             return Err(err(
                 "run.steps",
@@ -605,4 +798,137 @@ fn resolve_units(scene: &mut Scene, u: &Units, rho_liquid: f64) -> Result<UnitMa
         scene.run.end_time = Some(reduced_end);
     }
     Ok(map)
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scene::{parse, SceneError};
+    use std::time::Instant;
+
+    const DISK: &str = "dimension = 2\n[output]\ndir = \"out/x\"\n[run]\nsteps = 10\n[[drop]]\nshape = \"disk\"\ndiameter = 10.0\nspacing = 0.8\ncenter = [0.0, 0.0]\n";
+    const WALL: &str = "[wall]\nx = [-20.0, 20.0]\ny = -8.0\n";
+
+    const BLOCK: &str = "dimension = 2\n[output]\ndir = \"out/x\"\n[run]\nsteps = 10\n[[drop]]\nshape = \"block\"\nn = [10, 10]\ncenter = [0.0, 0.0]\n";
+
+    /// Validate DISK (plus `extra` text) with overrides: the error, fast.
+    fn refused(extra: &str, sets: &[&str]) -> SceneError {
+        refused_in(DISK, extra, sets)
+    }
+
+    fn refused_in(base: &str, extra: &str, sets: &[&str]) -> SceneError {
+        let started = Instant::now();
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let result = parse(&format!("{base}{extra}"), &sets).and_then(super::validate);
+        assert!(
+            started.elapsed().as_secs_f64() < 5.0,
+            "validation took {:?}",
+            started.elapsed()
+        );
+        let e = result.expect_err("refused");
+        let line = e.to_string();
+        assert!(!line.contains('\n') && !e.key.is_empty(), "{line}");
+        e
+    }
+
+    fn accepted(extra: &str, sets: &[&str]) {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        if let Err(e) = parse(&format!("{DISK}{extra}"), &sets).and_then(super::validate) {
+            panic!("refused: {e}");
+        }
+    }
+
+    #[test]
+    fn the_base_scenes_are_valid() {
+        accepted("", &[]);
+        accepted(WALL, &[]);
+    }
+
+    #[test]
+    fn a_huge_h_is_refused_without_summing_a_huge_lattice() {
+        // Fuzzing: h = 1e300 made the error message sum (h/spacing)^2 lattice sites: a hang.
+        for h in ["1e300", "1e6"] {
+            let e = refused("", &[&format!("material.h={h}"), "decomposition.skin=0.1"]);
+            assert_eq!(e.key, "drop.0.spacing", "{e}");
+            assert!(e.message.contains("h/spacing"), "{e}");
+        }
+    }
+
+    #[test]
+    fn an_absurd_particle_count_is_refused_before_any_particle_is_made() {
+        let e = refused("", &["drop.0.diameter=1e6"]);
+        assert_eq!(e.key, "drop.0.diameter");
+        assert!(e.message.contains("more than run.max_particles = 10000000"), "{e}");
+        // A block whose counts overflow an integer product.
+        let e = refused_in(BLOCK, "", &["drop.0.n=[4294967296, 4294967296]"]);
+        assert_eq!(e.key, "drop.0.n", "{e}");
+        let e = refused_in(
+            BLOCK,
+            "",
+            &[
+                "dimension=3",
+                "drop.0.center=[0,0,0]",
+                "drop.0.spacing=0.83",
+                "drop.0.n=[1000000000000, 1000000000000, 1000000000000]",
+            ],
+        );
+        assert_eq!(e.key, "drop.0.n", "{e}");
+        // The limit is a key: lower it, or raise it.
+        let e = refused("", &["drop.0.diameter=40", "run.max_particles=1000"]);
+        assert!(e.message.contains("more than run.max_particles = 1000"), "{e}");
+        accepted("", &["drop.0.diameter=40"]);
+        let e = refused("", &["run.max_particles=0"]);
+        assert_eq!(e.key, "run.max_particles");
+        // Drops and wall together.
+        let e = refused(WALL, &["run.max_particles=250"]);
+        assert_eq!(e.key, "run.max_particles", "{e}");
+    }
+
+    #[test]
+    fn a_wall_of_absurd_size_or_cost_is_refused() {
+        let e = refused(WALL, &["wall.x=[-1e9, 1e9]", "drop.0.center=[0, 0]"]);
+        assert!(e.key == "wall.x" || e.key == "wall", "{e}");
+        let e = refused(WALL, &["wall.spacing=1e-300"]);
+        assert_eq!(e.key, "wall", "{e}");
+        assert!(e.message.contains("particles"), "{e}");
+        // 10,000 rows: a million particles is allowed, but the barrier
+        // check would sum 7e11 terms (hours).
+        let e = refused(WALL, &["wall.rows=10000"]);
+        assert_eq!(e.key, "wall", "{e}");
+        assert!(e.message.contains("barrier check would sum"), "{e}");
+        let e = refused(WALL, &["wall.range=1e300"]);
+        assert_eq!(e.key, "wall", "{e}");
+    }
+
+    #[test]
+    fn coordinates_beyond_reach_and_absurd_speeds_are_refused() {
+        // Fuzzing: a drop at 1e300 collapsed to a line and ran "fine".
+        for (key, set) in [
+            ("drop.0.center", "drop.0.center=[1e300, 0]"),
+            ("drop.0.center", "drop.0.center=[0, 1e15]"),
+            ("wall.y", "wall.y=-1e300"),
+            ("wall.x", "wall.x=[-1e300, 1e300]"),
+            ("drop.0.gap", "drop.0.gap=1e300"),
+        ] {
+            let e = refused(WALL, &[set]);
+            assert_eq!(e.key, key, "{e}");
+        }
+        let e = refused("[domain]\nmin = [-1e300, -1e300]\nmax = [1e300, 1e300]\n", &[]);
+        assert_eq!(e.key, "domain.min", "{e}");
+        accepted("", &["drop.0.center=[200000.0, 0]"]);
+        let e = refused("", &["drop.0.velocity=[1e300, 0]"]);
+        assert_eq!(e.key, "drop.0.velocity", "{e}");
+        accepted("", &["drop.0.velocity=[0, -999]"]);
+    }
+
+    #[test]
+    fn units_whose_derived_values_overflow_are_refused() {
+        let units = "[units]\ndiameter = \"2.8 mm\"\nspeed = \"0.8 m/s\"\nmodel_surface_tension = 2.3\n";
+        accepted(units, &[]);
+        let e = refused(units, &["units.speed=1e300 m/s"]);
+        assert_eq!(e.key, "units", "{e}");
+        let e = refused(units, &["units.speed=1e6 m/s"]);
+        assert_eq!(e.key, "units.speed", "{e}");
+        let e = refused(units, &["units.diameter=1e-300 mm"]);
+        assert!(e.key.starts_with("units"), "{e}");
+    }
 }
