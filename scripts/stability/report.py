@@ -151,9 +151,11 @@ w("")
 w("## The highest impact speed each resolution survives")
 w("")
 w("`input/stress/impact-2ms.toml` (water 2.8 mm, Weber, Reynolds and Bond numbers matched, c_r 100, "
-  "T 0.4, thermostat) at drop diameters D 19.8, 39.6 and 79.2 (h 2.5, spacing 0.8), speeds rising "
-  "until the first that stops, then the midpoint; each run lasts 9 ms x 0.8/v (the first maximum "
-  "spread of the 0.8 m/s impact at D 79.2 is at 9.1 ms), on 2 ranks.")
+  "T 0.4, thermostat; wall 800 wide, box 1000) at drop diameters D 19.8, 39.6, 79.2 (speeds from "
+  "0.2 m/s) and 158.4 (from 0.8 m/s) (h 2.5, spacing 0.8), speeds rising until the first that stops, "
+  "then the midpoint; each run lasts 9 ms x 0.8/v (the first maximum spread of the 0.8 m/s impact at "
+  "D 79.2 is at 9.1 ms), on 2 ranks. Particles are excluded when they leave the box: in the faster "
+  "D 158.4 runs the film runs off the wall's end late in the run (the impact had passed contact).")
 w("")
 w("| D | fluid particles | speed m/s | reduced U | outcome | max density | behind wall | excluded | t end ms |")
 w("|---|---|---|---|---|---|---|---|---|")
