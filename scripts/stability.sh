@@ -5,7 +5,7 @@
 # energy-mode splashes warm. Each run is analysed by scripts/stability/analyse.py
 # (numpy, h5py in .venv); scripts/stability/report.py writes docs/stability.md.
 #
-#   scripts/stability.sh               everything (about 2 hours on 2 cores; the
+#   scripts/stability.sh               everything (about 1.5 hours on 2 cores; the
 #                                      D 158.4 impacts are 15-20 minutes each)
 #   scripts/stability.sh scenes speed  some parts (scenes speed spinodal hot energy fuzz)
 #   REUSE=1 scripts/stability.sh       analyse existing runs again
