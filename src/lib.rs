@@ -6,6 +6,7 @@
 // also true for NaN, which must fail them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod analysis;
 pub mod diagnostics;
 pub mod domain;
 pub mod exact_sum;

@@ -3,6 +3,7 @@
 //!   dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT]
 //!   dropmpi check SCENE.toml [--set key.path=value]...
 //!   dropmpi verify FILE...      (snapshots and checkpoints: whole, checksums match)
+//!   dropmpi analyse OUT_DIR [--json] [--particles] [--rest-speed V]   (docs/analysis.md)
 //!
 //! Exit codes: 0 done, 1 output (I/O) error, 2 bad input, 3 the run became
 //! unstable, 4 stopped on SIGTERM after writing a checkpoint.
@@ -13,7 +14,7 @@ use dropmpi::scene;
 use std::io::Write;
 use std::path::PathBuf;
 
-const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT]\n       dropmpi check SCENE.toml [--set key.path=value]...\n       dropmpi verify SNAPSHOT_OR_CHECKPOINT.h5...";
+const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT]\n       dropmpi check SCENE.toml [--set key.path=value]...\n       dropmpi verify SNAPSHOT_OR_CHECKPOINT.h5...\n       dropmpi analyse OUT_DIR [--json] [--particles] [--rest-speed V]";
 
 struct Args {
     check: bool,
@@ -88,6 +89,10 @@ fn real_main(domain: &Domain, raw: &[String]) -> i32 {
             println!("dropmpi {}", env!("CARGO_PKG_VERSION"));
         }
         return 0;
+    }
+    if raw.first().is_some_and(|a| a == "analyse") {
+        // The root analyses (reading only); the other ranks have nothing to do.
+        return if domain.is_root() { analyse(&raw[1..]) } else { 0 };
     }
     let args = match parse_args(raw) {
         Ok(a) => a,
@@ -176,6 +181,66 @@ fn real_main(domain: &Domain, raw: &[String]) -> i32 {
             // them return here and MPI finalises normally: no abort, no hang.
             report(m);
             1
+        }
+    }
+}
+
+/// `dropmpi analyse OUT_DIR [--json] [--particles] [--rest-speed V]`.
+fn analyse(raw: &[String]) -> i32 {
+    use dropmpi::analysis::{analyse_dir, Options};
+    let mut options = Options::default();
+    let (mut json, mut dir) = (false, None);
+    let mut rest = raw.iter();
+    while let Some(a) = rest.next() {
+        match a.as_str() {
+            "--json" => json = true,
+            "--particles" => options.particles = true,
+            "--rest-speed" => {
+                let value = rest.next().and_then(|v| v.parse::<f64>().ok());
+                match value {
+                    Some(v) if v.is_finite() && v >= 0.0 => options.rest_speed = v,
+                    _ => {
+                        eprintln!("error: --rest-speed needs a speed (a number >= 0, reduced units)");
+                        return 2;
+                    }
+                }
+            }
+            s if s.starts_with('-') => {
+                eprintln!("error: analyse: unknown option '{s}'\n{USAGE}");
+                return 2;
+            }
+            s if dir.is_none() => dir = Some(PathBuf::from(s)),
+            _ => {
+                eprintln!("error: analyse takes one output directory\n{USAGE}");
+                return 2;
+            }
+        }
+    }
+    let Some(dir) = dir else {
+        eprintln!("error: analyse needs a run's output directory\n{USAGE}");
+        return 2;
+    };
+    match analyse_dir(&dir, &options) {
+        Ok(analysis) => {
+            let text = if json {
+                match serde_json::to_string_pretty(&analysis) {
+                    Ok(t) => t + "\n",
+                    Err(e) => {
+                        eprintln!("error: analyse: cannot write JSON: {e}");
+                        return 1;
+                    }
+                }
+            } else {
+                analysis.text()
+            };
+            let mut out = std::io::stdout().lock();
+            // A closed pipe (`| head`) is not an error of the analysis.
+            let _ = out.write_all(text.as_bytes());
+            0
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            2
         }
     }
 }

@@ -28,7 +28,7 @@ use crate::physics::{CaloricDensity, Physics};
 use crate::scene::init::{centroid, drop_lattice, extent};
 use crate::scene::schema::{BarrierCheck, CaloricDensityChoice, Escape, Placement, Scene, TimeStepMode};
 use crate::scene::validate::Setup;
-use crate::scene::wall::{wall_barrier, wall_bottom, wall_particles};
+use crate::scene::wall::{wall_barrier, wall_particles, WallFootprint};
 use crate::scene::SceneError;
 use crate::signals;
 use nalgebra::SVector;
@@ -47,34 +47,6 @@ pub enum RunError {
     Io(String),
     /// Stopped on SIGTERM after writing a checkpoint (exit 4).
     Stopped(String),
-}
-
-/// Where the wall is, for the behind-the-wall check.
-#[derive(Clone, Copy, Debug)]
-pub struct WallFootprint {
-    pub bottom: f64,
-    pub x: [f64; 2],
-    pub z: Option<[f64; 2]>,
-}
-
-impl WallFootprint {
-    fn from_scene(w: &crate::scene::schema::WallSection) -> Self {
-        Self {
-            bottom: wall_bottom(w),
-            x: [w.x[0], w.x[1]],
-            z: w.z.as_ref().map(|z| [z[0], z[1]]),
-        }
-    }
-
-    /// Is a point behind (below and over) the wall?
-    fn behind<const D: usize>(&self, x: &SVector<f64, D>) -> bool {
-        let over_x = x[0] >= self.x[0] && x[0] <= self.x[1];
-        let over_z = match (self.z, D) {
-            (Some(z), 3) => x[2] >= z[0] && x[2] <= z[1],
-            _ => true,
-        };
-        x[1] < self.bottom && over_x && over_z
-    }
 }
 
 /// A state check that failed: which particle, which step, which quantity.

@@ -53,6 +53,37 @@ pub fn wall_bottom(wall: &WallSection) -> f64 {
     wall.y - (wall.rows as f64 - 1.0) * wall.spacing * ROW_GAP_FRACTION
 }
 
+/// Where the wall is, for the behind-the-wall check: the run's own (a fluid
+/// particle behind the wall stops it) and the analysis's (`analysis::checks`).
+#[derive(Clone, Copy, Debug)]
+pub struct WallFootprint {
+    /// The bottom row's height.
+    pub bottom: f64,
+    pub x: [f64; 2],
+    pub z: Option<[f64; 2]>,
+}
+
+impl WallFootprint {
+    pub fn from_scene(w: &WallSection) -> Self {
+        Self {
+            bottom: wall_bottom(w),
+            x: [w.x[0], w.x[1]],
+            z: w.z.as_ref().map(|z| [z[0], z[1]]),
+        }
+    }
+
+    /// Is a point behind (below the bottom row and over the footprint of)
+    /// the wall? Past the wall's end a particle may fall freely.
+    pub fn behind<const D: usize>(&self, x: &SVector<f64, D>) -> bool {
+        let over_x = x[0] >= self.x[0] && x[0] <= self.x[1];
+        let over_z = match (self.z, D) {
+            (Some(z), 3) => x[2] >= z[0] && x[2] <= z[1],
+            _ => true,
+        };
+        x[1] < self.bottom && over_x && over_z
+    }
+}
+
 /// The wall's barrier: the summed core potential a single particle must climb
 /// to cross the wall, along the weakest normal path. For every lateral offset
 /// in one wall cell the maximum of the summed potential along the normal is
