@@ -1,4 +1,4 @@
-//! Kick-drift-kick leapfrog and the time-step limits of physics.md §9.
+//! Kick-drift-kick leapfrog and the time-step limits of docs/model.md §21.
 
 use crate::particles::{Kind, Particles};
 use crate::physics::Physics;
@@ -56,7 +56,7 @@ pub fn state_extremes<const D: usize>(p: &Particles<D>, physics: &Physics<D>) ->
 }
 
 /// The stability limits of a state with these (global) extremes: CFL with
-/// the vdW sound speed, force, viscous and conduction limits (physics.md §9).
+/// the vdW sound speed, force, viscous and conduction limits (docs/model.md §21).
 pub fn step_limit<const D: usize>(e: &StateExtremes, physics: &Physics<D>, cfl: f64) -> f64 {
     let h_e = 0.5 * physics.short.h;
     let (c_max, v_max, a_max, rho_min) = (e.sound_speed_max, e.speed_max, e.acceleration_max, e.density_min);

@@ -1,4 +1,4 @@
-//! Lucy quartic kernel (physics.md §1) for any dimension D in 1..=3.
+//! Lucy quartic kernel (docs/model.md §1) for any dimension D in 1..=3.
 //!
 //! `W(r,h) = a_d (1 + 3q)(1 - q)^3` for `q = r/h < 1`, zero beyond. The same
 //! functions serve the short kernel (h) and the long one (H = 2h).

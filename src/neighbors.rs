@@ -1,6 +1,6 @@
 //! Cell lists on a GLOBAL grid with a canonical neighbour order.
 //!
-//! The determinism contract (architecture.md) needs every rank to visit the
+//! The determinism contract (docs/parallel.md) needs every rank to visit the
 //! neighbours of a particle in the same order whatever the decomposition:
 //! cells of a grid anchored at a global origin are visited in a fixed stencil
 //! order, and particles inside a cell in global-id order. The order therefore

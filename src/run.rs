@@ -946,7 +946,7 @@ pub fn contact_speed_limit(d: f64) -> f64 {
     t[t.len() - 1].1
 }
 
-/// physics.md §12 item 2: compare the wall's barrier with the largest kinetic
+/// docs/model.md §24 item 2: compare the wall's barrier with the largest kinetic
 /// energy per particle the scene can produce (initial speed plus the fall).
 fn check_barrier<const D: usize>(
     scene: &Scene,

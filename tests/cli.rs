@@ -133,7 +133,7 @@ fn temperature_above_critical() {
 fn spacing_outside_liquid_window() {
     let body = DROP.replace("n = [6, 6]", "n = [6, 6]\nspacing = 0.9");
     let line = expect_bad("spacing", &body, "drop.0.spacing", &[]);
-    // The window at T 0.4, h 2.5: spinodal side 0.822 (physics.md §10).
+    // The window at T 0.4, h 2.5: spinodal side 0.822 (docs/model.md §22).
     assert!(line.contains("< spacing < 0.82"), "{line}");
 }
 
@@ -193,7 +193,7 @@ fn paper_wall_is_refused_with_its_barrier() {
     let result = run(&["check", concat!(env!("CARGO_MANIFEST_DIR"), "/input/impact-paper.toml")]);
     let stderr = String::from_utf8_lossy(&result.stderr);
     assert_eq!(result.status.code(), Some(2), "{stderr}");
-    // physics.md §12: barrier 1.46 per particle against 0.5 U^2 = 2.05 (plus the fall).
+    // docs/model.md §24: barrier 1.46 per particle against 0.5 U^2 = 2.05 (plus the fall).
     assert!(stderr.contains("barrier 1.456"), "{stderr}");
     assert!(stderr.contains("kinetic energy per particle 2.1"), "{stderr}");
 }
@@ -297,7 +297,7 @@ fn leaving_the_domain_with_escape_exclude_excludes_the_particles() {
     assert!(csv["excluded_energy"].last().unwrap().abs() > 0.0);
 }
 
-/// physics.md §11: the 400-particle block at spacing 0.8 becomes a round drop
+/// docs/model.md §23: the 400-particle block at spacing 0.8 becomes a round drop
 /// (m4 below 0.05, from 0.43) with centre density 1.75-1.80, and no particle is lost.
 #[test]
 fn formation_ends_round() {

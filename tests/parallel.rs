@@ -1,4 +1,4 @@
-//! The determinism contract (architecture.md): the files of `mpirun -n 1` and
+//! The determinism contract (docs/parallel.md): the files of `mpirun -n 1` and
 //! `mpirun -n k` are identical bit for bit, k = 2, 3, 4 (oversubscribed on a
 //! 2-core machine, which is slow but correct). Snapshots are compared with
 //! plain `h5diff` (global-id rows), diagnostics.csv byte for byte.

@@ -1,4 +1,4 @@
-//! Physics unit tests against docs/physics.md (shared/design/physics.md):
+//! Physics unit tests against docs/model.md:
 //! kernel normalisation, lattice density, EOS numbers, neighbour search,
 //! pair antisymmetry, momentum and energy conservation, the four-fold shape
 //! mode and the wall barrier.
@@ -244,7 +244,7 @@ fn lucy_derivative_matches_finite_difference_and_dwdr_over_r() {
 }
 
 // ---------------------------------------------------------------------------
-// 2. lattice density (physics.md §11)
+// 2. lattice density (docs/model.md §23)
 // ---------------------------------------------------------------------------
 
 #[test]
@@ -305,7 +305,7 @@ fn vdw_eos_numbers() {
     assert_eq!(eos.attractive_pressure(1.5), -4.5);
     assert_eq!(VdwEos { a: 2.0, b: 0.5, k: 2.0 }.repulsive_pressure(1.0, 0.4), 1.6);
 
-    // Sound speed (physics.md §9): c^2 = kT/(1-b rho)^2 - 2 a rho.
+    // Sound speed (docs/model.md §21): c^2 = kT/(1-b rho)^2 - 2 a rho.
     let c2 = eos.sound_speed_sq(1.75, 0.4);
     let by_hand = 0.4 / (0.125 * 0.125) - 2.0 * 2.0 * 1.75; // 25.6 - 7 = 18.6
     println!(
@@ -901,7 +901,7 @@ fn wall_barrier_matches_reference_and_scales() {
         "barrier at strength 15 is {b15}, 10x strength 1.5 gives {}",
         10.0 * b
     );
-    // physics.md §12: the barrier scales as c_r / wall spacing.
+    // docs/model.md §24: the barrier scales as c_r / wall spacing.
     assert!(
         (b_half / b - 2.0).abs() < 0.1,
         "halving the spacing multiplies the barrier by {}",

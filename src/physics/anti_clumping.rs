@@ -1,5 +1,5 @@
 //! Fluid-fluid anti-clumping core ("strong repulsion at small separation",
-//! paper §2.3; physics.md §6 **choice**: a Hoover core with s = 0.7, c_r = 1.5,
+//! paper §2.3; docs/model.md §8 **choice**: a Hoover core with s = 0.7, c_r = 1.5,
 //! zero at the liquid's neighbour spacing of about 0.76, so it acts only when
 //! particles crowd). Scene section `[anti_clumping]`.
 

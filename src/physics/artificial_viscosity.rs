@@ -1,4 +1,4 @@
-//! Monaghan beta artificial viscosity (physics.md §5; the paper's eq. 13 with
+//! Monaghan beta artificial viscosity (docs/model.md §7; the paper's eq. 13 with
 //! its typos fixed: means, not differences). Only approaching pairs:
 //!   phi_ij = h_ij (v_ij . x_ij) / (r_ij^2 + (0.1 h_ij)^2),  Pi_ij = beta phi_ij^2 / rho_ij
 

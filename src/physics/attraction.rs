@@ -1,4 +1,4 @@
-//! Long-range van der Waals attraction with kernel H = 2h (physics.md §3, §7).
+//! Long-range van der Waals attraction with kernel H = 2h (docs/model.md §4, §10).
 //!
 //! Because p_L / rhoL^2 = -a for every particle, the attractive force is the
 //! pair-potential form +2a sum_j m_j grad_i W_ij(H): it needs positions only,

@@ -1,4 +1,4 @@
-//! Heat conduction (physics.md §7; the paper's eq. 8 has the sign wrong):
+//! Heat conduction (docs/model.md §12; the paper's eq. 8 has the sign wrong):
 //!   Q_i = -kappa sum_j (m_j / rho_ij)(T_j - T_i) grad_i W_ij(h)   (= -kappa grad T)
 //!   du_i/dt += - m_j (Q_i/rho_i^2 + Q_j/rho_j^2) . grad_i W_ij(h)
 //! Needs its own pass (pass 2) and exchange of Q, so it is only built in

@@ -1,4 +1,4 @@
-//! The Hoover core potential (paper eqs. 17-18, physics.md §6), shared by the
+//! The Hoover core potential (paper eqs. 17-18, docs/model.md §8), shared by the
 //! wall (`wall.rs`) and the fluid-fluid anti-clumping core (`anti_clumping.rs`):
 //!   phi_c(r) = (c_r/4)(1 - r^2/s^2)^4 for r < s
 //!   F_c = c_r (2r/s^2)(1 - r^2/s^2)^3 along x_i - x_other

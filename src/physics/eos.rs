@@ -1,5 +1,5 @@
 //! The van der Waals equation of state split into a short-range repulsive part
-//! (kernel h) and a long-range attractive part (kernel H), physics.md §3.
+//! (kernel h) and a long-range attractive part (kernel H), docs/model.md §3.
 
 /// Material constants of the vdW fluid (reduced units).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,7 +30,7 @@ impl VdwEos {
         self.repulsive_pressure(rho, temperature) + self.attractive_pressure(rho)
     }
 
-    /// Squared sound speed dp_s/drho + dp_L/drho, clipped at zero (physics.md §9).
+    /// Squared sound speed dp_s/drho + dp_L/drho, clipped at zero (docs/model.md §21).
     #[inline]
     pub fn sound_speed_sq(&self, rho: f64, temperature: f64) -> f64 {
         let one_minus = 1.0 - self.b * rho;

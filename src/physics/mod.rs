@@ -32,7 +32,7 @@ use thermostat::Thermostat;
 use viscosity::Viscosity;
 use wall::Wall;
 
-/// Which density enters the caloric EOS u = c_v T - a rho* (physics.md §3).
+/// Which density enters the caloric EOS u = c_v T - a rho* (docs/model.md §5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CaloricDensity {
     /// rho* = rho (short kernel): the paper and SPAC.

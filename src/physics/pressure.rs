@@ -1,4 +1,4 @@
-//! Short-range repulsive pressure p_s with kernel h (physics.md §3, §7): the
+//! Short-range repulsive pressure p_s with kernel h (docs/model.md §3, §10): the
 //! base hydrodynamics every scene has. The viscous stress of `viscosity.rs`
 //! and the beta term of `artificial_viscosity.rs` enter through the same pair
 //! sum, so this file holds the pair functions for the isotropic and the full

@@ -1,4 +1,4 @@
-//! Physical viscous stress (physics.md §4), short kernel:
+//! Physical viscous stress (docs/model.md §6), short kernel:
 //!   L_i = (1/rho_i) sum_j m_j (v_j - v_i) (x) grad_i W_ij,  D_i = tr L_i
 //!   e_i = (L_i + L_i^T)/2 - (D_i/d) I
 //!   P_i = (p_s,i - eta_v D_i) I - 2 eta e_i

@@ -5,7 +5,7 @@ use crate::kernel::lucy_w;
 use nalgebra::SVector;
 
 /// Density sum rho = m sum_k W(|k| s, h) of an infinite square (cubic) lattice
-/// of spacing s, self term included (physics.md §11: 1.0024/s^2 at s 0.8, h 2.5).
+/// of spacing s, self term included (docs/model.md §23: 1.0024/s^2 at s 0.8, h 2.5).
 pub fn lattice_density(dimension: usize, spacing: f64, h: f64, mass: f64) -> f64 {
     let reach = (h / spacing).ceil() as i64;
     let mut sum = 0.0;

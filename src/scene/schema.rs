@@ -104,7 +104,7 @@ pub struct Run {
     /// End time in reduced units.
     pub end_time: Option<f64>,
     /// The run stops when a density reaches this fraction of the pole 1/b
-    /// (default 0.99; physics.md §10 allows a scene policy).
+    /// (default 0.99; docs/model.md §22 allows a scene policy).
     #[serde(default = "default_density_limit")]
     pub density_limit: f64,
     /// The most particles (drops and wall, as estimated before any is made)

@@ -1,4 +1,4 @@
-//! Physical units by dimensionless groups (physics.md §12 item 1).
+//! Physical units by dimensionless groups (docs/model.md §18, §24 item 1).
 //!
 //! A scene's `[units]` names a physical drop (liquid, diameter, speed). The
 //! reduced speed, gravity and viscosity follow from matching the real drop's
@@ -13,7 +13,7 @@ use super::SceneError;
 /// validation.md): 2D drops of 392-3196 particles relaxed at T with the
 /// beta viscosity and the anti-clumping core, centre pressure against 1/R,
 /// gamma = the slope (R^2 >= 0.97 for every entry). The reference code's
-/// fit recorded in physics.md §12 was 3.0 at (T 0.4, h 2.5); ours is 2.30.
+/// fit recorded in docs/model.md §24 was 3.0 at (T 0.4, h 2.5); ours is 2.30.
 /// A second static measure, the excess free energy per perimeter, gives
 /// 2.61 there (docs/validation.md); the small-amplitude oscillation's
 /// period implies about 5 (the same page says why that one is not used).

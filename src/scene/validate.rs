@@ -612,7 +612,7 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
     })
 }
 
-/// The time-step limit of physics.md §9 for the initial state, estimated from
+/// The time-step limit of docs/model.md §21 for the initial state, estimated from
 /// the densest of the lattice and the relaxed liquid, at rest plus the
 /// fastest drop: CFL and viscous limits.
 pub fn initial_step_limit(scene: &Scene, eos: &VdwEos, rho_liquid: f64) -> f64 {

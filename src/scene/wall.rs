@@ -1,5 +1,5 @@
-//! Wall geometry (staggered rows of fixed particles, physics.md §8) and the
-//! barrier check of physics.md §12 item 2.
+//! Wall geometry (staggered rows of fixed particles, docs/model.md §20) and the
+//! barrier check of docs/model.md §24 item 2.
 
 use super::schema::WallSection;
 use crate::physics::core::HooverCore;
@@ -7,7 +7,7 @@ use nalgebra::SVector;
 
 /// Distance between successive wall rows, as a fraction of the spacing.
 /// Half a spacing, with each row shifted by half a spacing: this is the
-/// reference code's wall, and it reproduces physics.md §12's numbers for the
+/// reference code's wall, and it reproduces docs/model.md §24's numbers for the
 /// paper's wall (barrier 1.46 per particle, largest upward force 2.77).
 pub const ROW_GAP_FRACTION: f64 = 0.5;
 
