@@ -276,6 +276,25 @@ fn a_drop_that_leaves_the_wall_at_a_known_time() {
 }
 
 #[test]
+fn the_thinnest_film_is_the_neck_between_the_rims() {
+    // A film 6 thick on the wall between two round rims of radius 8, with a
+    // neck 2 thick, lifted 3 above the wall, between the film and the left rim.
+    let rim = |x: &V2, cx: f64| (x - V2::new(cx, 9.0)).norm() <= 8.0;
+    let film = |x: &V2| x[0].abs() <= 40.0 && x[1] <= 6.9;
+    let neck = |x: &V2| (-48.0..=-40.0).contains(&x[0]) && x[1] >= 3.9 && x[1] <= 5.9;
+    let fluid = hex_points(V2::new(0.0, 0.9), 70.0, |x| {
+        x[1] >= 0.9 - 1e-9 && (rim(x, -55.0) || rim(x, 48.0) || film(x) || neck(x))
+    });
+    let dir = common::scratch("analysis", "film");
+    write_run(&dir, "impact.toml", &[Frame::at_rest(0.0, fluid)], None);
+    let a = analyse(&dir);
+    assert_eq!(a.snapshots[0].clusters.len(), 1, "rims, film and neck are one drop");
+    let thinnest = a.main_drop.thinnest_film_over_h.unwrap() * 5.0;
+    // Rows of a hexagonal lattice fill a band 2 (+ one row) thick: 2-3 in thickness.
+    assert!((1.8..=3.2).contains(&thinnest), "neck measured {thinnest:.2} thick");
+}
+
+#[test]
 fn events_of_a_series() {
     let s = |t: f64, bottom: f64, spread: f64| Sample {
         time: t,

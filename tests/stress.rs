@@ -19,8 +19,9 @@
 
 mod common;
 
-use common::{run_expecting, scene, scratch, snapshot_names};
-use std::collections::HashMap;
+use common::{run_expecting, scene, scratch};
+use dropmpi::analysis::{analyse_dir, Options};
+use dropmpi::io::csv::read_columns;
 use std::path::Path;
 
 /// How a stress run must end.
@@ -37,51 +38,6 @@ struct Case {
     outcome: Outcome,
     /// Energy mode: the largest |E(t) - E(0)| / |E(0)| allowed.
     energy_tolerance: Option<f64>,
-}
-
-/// diagnostics.csv as columns.
-fn columns(out: &Path) -> HashMap<String, Vec<f64>> {
-    let text = std::fs::read_to_string(out.join("diagnostics.csv")).expect("diagnostics.csv");
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().expect("header").split(',').map(String::from).collect();
-    let mut cols: HashMap<String, Vec<f64>> = header.iter().map(|h| (h.clone(), Vec::new())).collect();
-    for line in lines {
-        for (name, value) in header.iter().zip(line.split(',')) {
-            cols.get_mut(name).unwrap().push(value.parse().unwrap_or(f64::NAN));
-        }
-    }
-    cols
-}
-
-/// The resolved scene the run recorded.
-fn recorded_scene(out: &Path) -> toml::Table {
-    let text = std::fs::read_to_string(out.join("scene.toml")).expect("scene.toml");
-    text.parse().expect("scene.toml parses")
-}
-
-fn number(v: &toml::Value) -> f64 {
-    v.as_float().or_else(|| v.as_integer().map(|i| i as f64)).unwrap()
-}
-
-/// Fluid particles below the wall's bottom row and over its extent, in one snapshot.
-fn behind_wall(wall: &toml::Table, kind: &[u8], x: &ndarray::Array2<f64>) -> usize {
-    let bottom = number(&wall["y"]) - (number(&wall["rows"]) - 1.0) * number(&wall["spacing"]);
-    let range = |key: &str| {
-        wall.get(key)
-            .and_then(|v| v.as_array())
-            .map(|a| (number(&a[0]), number(&a[1])))
-    };
-    let (x0, x1) = range("x").unwrap();
-    let z = range("z");
-    (0..kind.len())
-        .filter(|&i| {
-            let over_z = match z {
-                Some((z0, z1)) if x.ncols() == 3 => x[[i, 2]] >= z0 && x[[i, 2]] <= z1,
-                _ => true,
-            };
-            kind[i] == 0 && x[[i, 0]] >= x0 && x[[i, 0]] <= x1 && over_z && x[[i, 1]] < bottom
-        })
-        .count()
 }
 
 /// Every criterion on one finished or stopped run; returns its error line.
@@ -112,81 +68,28 @@ fn check_run(case: &Case, ranks: usize, out: &Path, stderr: &str) -> String {
             assert!(out.join(snap).exists(), "{label}: {snap} missing");
         }
     }
-    let scene = recorded_scene(out);
-    let b = scene["material"].get("b").map(number).unwrap_or(0.5);
-    let d = columns(out);
-    for (name, values) in &d {
-        // Spread, apex and bottom are +-inf when no particle is attached (a gas).
-        if !["spread_diameter", "apex_height", "bottom_height"].contains(&name.as_str()) {
-            assert!(values.iter().all(|v| v.is_finite()), "{label}: {name} not finite");
-        }
-    }
-    let rho_max = d["max_density"].iter().cloned().fold(f64::MIN, f64::max);
-    assert!(rho_max < 1.0 / b, "{label}: max density {rho_max} reached 1/b");
-    // Count: fluid plus excluded constant in every row, every id once in every snapshot.
-    let total: Vec<f64> = d["n_fluid"].iter().zip(&d["n_excluded"]).map(|(f, e)| f + e).collect();
-    assert!(
-        total.iter().all(|&n| n == total[0]),
-        "{label}: fluid + excluded changed: {:?}",
-        total
-    );
-    let names = snapshot_names(out);
-    assert!(!names.is_empty(), "{label}: no snapshot");
-    let mut rows = None;
-    for name in &names {
-        let file = hdf5::File::open(out.join("snapshots").join(name)).expect("snapshot opens");
-        let ids = file.dataset("particles/id").unwrap().read_raw::<u64>().unwrap();
-        let kind = file.dataset("particles/kind").unwrap().read_raw::<u8>().unwrap();
-        let x = file.dataset("particles/position").unwrap().read_2d::<f64>().unwrap();
-        let mut sorted = ids.clone();
-        sorted.sort_unstable();
-        assert!(
-            sorted.iter().enumerate().all(|(k, &id)| id == k as u64),
-            "{label}: {name}: ids are not 0..N once each"
-        );
-        assert_eq!(
-            *rows.get_or_insert(ids.len()),
-            ids.len(),
-            "{label}: {name}: row count changed"
-        );
-        if let Some(wall) = scene.get("wall").and_then(|w| w.as_table()) {
-            assert_eq!(
-                behind_wall(wall, &kind, &x),
-                0,
-                "{label}: {name}: fluid behind the wall"
-            );
-        }
-    }
+    // The criteria themselves are the analysis's (src/analysis/checks.rs,
+    // budget.rs): the same code `dropmpi analyse` and scripts/stability.sh use.
+    let analysis = analyse_dir(out, &Options::default()).unwrap_or_else(|e| panic!("{label}: {e}"));
+    let checks = &analysis.checks;
+    let budget = analysis.budget.as_ref().expect("diagnostics.csv rows");
+    assert!(budget.finite && checks.finite, "{label}: a value is not finite");
+    let rho_max = budget.max_density.max(checks.max_density);
+    assert!(rho_max < checks.pole, "{label}: max density {rho_max} reached 1/b");
+    assert!(budget.count_conserved, "{label}: fluid + excluded changed");
+    assert!(checks.ids_once, "{label}: ids are not 0..N once each in some snapshot");
+    assert!(checks.rows_constant, "{label}: the row count changed");
+    assert_eq!(checks.behind_wall_max, 0, "{label}: fluid behind the wall");
     // Momentum without external forces: rounding only.
-    if !scene.contains_key("wall") && !scene.contains_key("gravity") {
-        let mass = number(&scene["material"]["mass"]) * d["n_fluid"][0];
-        let ke_max = d["kinetic_energy"].iter().cloned().fold(0.0, f64::max);
-        let scale = (2.0 * mass * ke_max).sqrt();
-        let axes: Vec<&str> = ["momentum_x", "momentum_y", "momentum_z"]
-            .into_iter()
-            .filter(|k| d.contains_key(*k))
-            .collect();
-        let drift = (0..d["step"].len())
-            .map(|r| axes.iter().map(|k| (d[*k][r] - d[*k][0]).powi(2)).sum::<f64>().sqrt())
-            .fold(0.0, f64::max);
-        eprintln!("{label}: momentum drift {drift:.3e} (scale {scale:.3e})");
-        assert!(
-            drift <= 1e-10 * scale,
-            "{label}: momentum drifted by {drift:.3e} of {scale:.3e}"
-        );
+    if let Some(rel) = budget.momentum_rel {
+        eprintln!("{label}: momentum drift {rel:.3e} of the scale");
+        assert!(rel <= 1e-10, "{label}: momentum drifted by {rel:.3e} of the scale");
     }
     // The energy budget in energy mode.
     if let Some(tolerance) = case.energy_tolerance {
-        assert!(
-            !scene.contains_key("thermostat"),
-            "{label}: energy tolerance on an isothermal scene"
-        );
-        let budget: Vec<f64> = d["total_energy"]
-            .iter()
-            .zip(&d["excluded_energy"])
-            .map(|(e, x)| e + x)
-            .collect();
-        let worst = budget.iter().map(|e| (e - budget[0]).abs()).fold(0.0, f64::max) / budget[0].abs();
+        let worst = budget
+            .energy_rel
+            .unwrap_or_else(|| panic!("{label}: energy tolerance on an isothermal scene"));
         eprintln!("{label}: energy budget error {worst:.3e} (tolerance {tolerance:.1e})");
         assert!(
             worst <= tolerance,
@@ -328,7 +231,7 @@ fn drop_hitting_the_wall_at_the_domain_edge_is_excluded_not_lost() {
     };
     let dirs = stress("wall-edge", &case);
     // The film does leave the box on that side (else this tests nothing).
-    let d = columns(&dirs.0);
+    let d = read_columns(&dirs.0.join("diagnostics.csv")).unwrap();
     let excluded = *d["n_excluded"].last().unwrap();
     assert!(excluded > 0.0, "no particle left the box");
     clean(dirs);
@@ -430,7 +333,7 @@ fn adaptive_dt_started_at_twice_the_stable_step_adapts() {
     let dirs = stress("adaptive-2x", &case);
     // The scene asks for dt 0.115, twice the limit 0.0575 of its initial
     // state: the very first step must already be at or below the limit.
-    let d = columns(&dirs.0);
+    let d = read_columns(&dirs.0.join("diagnostics.csv")).unwrap();
     assert!(d["dt"][0] <= 0.0575, "first dt {} not adapted", d["dt"][0]);
     assert!(d["dt"].iter().all(|&dt| dt <= 0.0575), "a later dt above the limit");
     clean(dirs);

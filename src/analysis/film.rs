@@ -1,5 +1,5 @@
 //! Spread, contact-line width and the thinnest film of a drop over a wall
-//! (docs/analysis.md). Heights are above the wall top; x (and z) lateral.
+//! (docs/analysis.md). x (and z) are lateral, y the wall normal.
 
 use nalgebra::SVector;
 
@@ -21,15 +21,17 @@ pub fn lateral_extent<'a, const D: usize>(points: impl IntoIterator<Item = &'a S
         .fold(0.0, f64::max)
 }
 
-/// The thinnest film over the wall: columns of width `bin` along x (2D), or
-/// rings of width `bin` about the vertical axis through `axis` (3D); a
-/// column's thickness is its highest point's height above `wall_top`. The
-/// thickest column on each side of `axis` (2D) or the thickest ring (3D) is
-/// the rim; the result is the smallest thickness from rim to rim (2D) or
-/// from the axis to the rim (3D), an empty column counting 0.
+/// The thinnest film of a drop on the wall: its particles' volumes m/rho
+/// summed in columns of width `bin` along x (2D), or in rings of width `bin`
+/// about the vertical axis through `axis` (3D), over the column's width (or
+/// ring's area): the liquid's local thickness, whether or not it lies on the
+/// wall (a neck lifted off the wall counts as thin). The thickest column on
+/// each side of `axis` (2D) or the thickest ring (3D) is the rim; the result
+/// is the smallest thickness from rim to rim (2D) or from the axis to the
+/// rim (3D), an empty column counting 0.
 pub fn thinnest_film<const D: usize>(
     points: &[SVector<f64, D>],
-    wall_top: f64,
+    volume: &[f64],
     bin: f64,
     axis: &SVector<f64, D>,
 ) -> Option<f64> {
@@ -47,10 +49,18 @@ pub fn thinnest_film<const D: usize>(
     let hi = points.iter().map(lateral).fold(f64::NEG_INFINITY, f64::max);
     let first = if D == 3 { 0.0 } else { lo };
     let columns = ((hi - first) / bin).floor() as usize + 1;
-    let mut top = vec![0.0f64; columns];
-    for x in points {
+    let mut thickness = vec![0.0f64; columns];
+    for (x, v) in points.iter().zip(volume) {
         let k = (((lateral(x) - first) / bin).floor() as usize).min(columns - 1);
-        top[k] = top[k].max(x[1] - wall_top);
+        thickness[k] += v;
+    }
+    for (k, t) in thickness.iter_mut().enumerate() {
+        // Column width (2D) or ring area (3D).
+        *t /= if D == 3 {
+            std::f64::consts::PI * (((k + 1) * (k + 1) - k * k) as f64) * bin * bin
+        } else {
+            bin
+        };
     }
     // The column holding the axis splits the two sides in 2D.
     let centre = if D == 3 {
@@ -59,14 +69,15 @@ pub fn thinnest_film<const D: usize>(
         (((0.0 - first) / bin).floor().max(0.0) as usize).min(columns - 1)
     };
     let argmax = |range: std::ops::Range<usize>| {
-        range
-            .clone()
-            .fold(range.start, |best, k| if top[k] > top[best] { k } else { best })
+        range.clone().fold(
+            range.start,
+            |best, k| if thickness[k] > thickness[best] { k } else { best },
+        )
     };
     let (left, right) = if D == 3 {
         (0, argmax(0..columns))
     } else {
         (argmax(0..centre + 1), argmax(centre..columns))
     };
-    top[left..=right].iter().copied().reduce(f64::min)
+    thickness[left..=right].iter().copied().reduce(f64::min)
 }

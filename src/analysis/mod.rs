@@ -4,6 +4,7 @@
 //! clusters and fragments, the main drop's events, film thickness, hexagonal
 //! order, the contact angle and the run checks.
 
+pub mod budget;
 pub mod checks;
 pub mod clusters;
 pub mod contact_angle;
@@ -127,7 +128,13 @@ fn analyse_frames<const D: usize>(
         checks.add(&frame, context.wall.map(|w| w.footprint));
         reports.push(analyse_frame(&frame, &context, options));
     }
-    Ok(report::summarise(dir, D, &context, units, reports, checks, options))
+    let collected = report::Collected {
+        units,
+        frames: reports,
+        checks,
+        budget: budget::budget(dir, scene)?,
+    };
+    Ok(report::summarise(dir, D, &context, options, collected))
 }
 
 /// Centre of mass and its velocity of some points (uniform mass).
@@ -183,9 +190,11 @@ pub fn analyse_frame<const D: usize>(frame: &Frame<D>, context: &Context, option
             Some(w) if touching => film::lateral_extent(pts.iter().filter(|p| p[1] - w.top < w.range)),
             _ => 0.0,
         };
-        let film = match context.wall {
-            Some(w) if touching => film::thinnest_film(&pts, w.top, 0.5 * context.h, &com).map(|t| t / context.h_long),
-            _ => None,
+        let film = if touching {
+            let volume: Vec<f64> = m.iter().map(|&i| context.mass / rho[i]).collect();
+            film::thinnest_film(&pts, &volume, 0.5 * context.h, &com).map(|t| t / context.h_long)
+        } else {
+            None
         };
         let psi6_median = (D == 2).then(|| {
             let psi = psi6_of(&pts, &m.iter().map(|&i| rho[i]).collect::<Vec<_>>(), context);

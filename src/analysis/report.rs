@@ -1,5 +1,6 @@
 //! The analysis as JSON (docs/analysis.md's shape) and as text.
 
+use super::budget::Budget;
 use super::checks::Checks;
 use super::events::{self, Event, Sample};
 use super::frame::UnitScales;
@@ -118,6 +119,10 @@ pub struct MainDrop {
     pub second_max_spread_mm: Option<f64>,
     pub second_max_spread_time: Option<f64>,
     pub second_max_spread_ms: Option<f64>,
+    /// The main drop's mass fraction at lift-off and at the apex: whether
+    /// the whole drop or a piece of it left the wall.
+    pub lift_off_mass_fraction: Option<f64>,
+    pub apex_mass_fraction: Option<f64>,
     pub mass_fraction_last: Option<f64>,
     #[serde(rename = "thinnest_film_over_H")]
     pub thinnest_film_over_h: Option<f64>,
@@ -152,21 +157,35 @@ pub struct RunAnalysis {
     pub order: Order,
     pub contact_angle_deg: Option<f64>,
     pub checks: Checks,
+    /// From diagnostics.csv; `null` without it.
+    pub budget: Option<Budget>,
     pub snapshots: Vec<FrameReport>,
 }
 
 /// The main drop holding less than this fraction of the fluid has lost a fragment.
 const WHOLE: f64 = 0.99;
 
+/// What the snapshots and diagnostics.csv of a run gave, before the summary.
+pub(super) struct Collected {
+    pub units: Option<UnitScales>,
+    pub frames: Vec<FrameReport>,
+    pub checks: Checks,
+    pub budget: Option<Budget>,
+}
+
 pub(super) fn summarise(
     dir: &Path,
     dimension: usize,
     context: &Context,
-    units: Option<UnitScales>,
-    frames: Vec<FrameReport>,
-    checks: Checks,
     options: &Options,
+    collected: Collected,
 ) -> RunAnalysis {
+    let Collected {
+        units,
+        frames,
+        checks,
+        budget,
+    } = collected;
     let ms = |t: f64| units.map(|u| t * u.time_s * 1e3);
     let mm = |l: f64| units.map(|u| l * u.length_m * 1e3);
     let samples: Vec<Sample> = frames
@@ -193,6 +212,15 @@ pub(super) fn summarise(
         .iter()
         .filter_map(|f| f.main.as_ref()?.thinnest_film_over_h.map(|t| (t, f.time)))
         .min_by(|a, b| a.0.total_cmp(&b.0));
+    let fraction_at = |t: Option<f64>| {
+        let t = t?;
+        frames
+            .iter()
+            .find(|f| f.time >= t)?
+            .main
+            .as_ref()
+            .map(|m| m.mass_fraction)
+    };
     let main_drop = MainDrop {
         max_spread: value(ev.max_spread),
         max_spread_mm: value(ev.max_spread).and_then(mm),
@@ -214,6 +242,8 @@ pub(super) fn summarise(
         second_max_spread_mm: value(ev.second_max_spread).and_then(mm),
         second_max_spread_time: after(when(ev.second_max_spread)),
         second_max_spread_ms: after_ms(when(ev.second_max_spread)),
+        lift_off_mass_fraction: fraction_at(ev.lift_off),
+        apex_mass_fraction: fraction_at(when(ev.apex)),
         mass_fraction_last: frames.last().and_then(|f| f.main.as_ref()).map(|m| m.mass_fraction),
         thinnest_film_over_h: thinnest.map(|t| t.0),
         thinnest_film_time: after(thinnest.map(|t| t.1)),
@@ -292,6 +322,7 @@ pub(super) fn summarise(
         order,
         contact_angle_deg,
         checks,
+        budget,
         snapshots: frames,
     }
 }
@@ -365,6 +396,9 @@ impl RunAnalysis {
                 Some((d.max_spread, d.max_spread_mm)),
             );
             s += &event("lift-off", (d.lift_off_time, d.lift_off_ms), None);
+            if let Some(f) = d.lift_off_mass_fraction {
+                let _ = writeln!(s, "  (the main drop then holds {:.1} % of the fluid)", 100.0 * f);
+            }
             s += &event(
                 "apex (bottom above the wall)",
                 (d.apex_time, d.apex_ms),

@@ -83,3 +83,36 @@ impl CsvWriter {
         Ok(())
     }
 }
+
+/// diagnostics.csv read back as columns (header name -> values in row
+/// order); a cell that is not a number reads as NaN.
+pub fn read_columns(path: &Path) -> Result<std::collections::BTreeMap<String, Vec<f64>>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot be read: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| format!("{}: empty, no header", path.display()))?
+        .split(',')
+        .collect();
+    let mut columns: std::collections::BTreeMap<String, Vec<f64>> =
+        header.iter().map(|h| (h.to_string(), Vec::new())).collect();
+    for (row, line) in lines.enumerate() {
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells.len() != header.len() {
+            return Err(format!(
+                "{}: row {} has {} cells, the header {}",
+                path.display(),
+                row + 1,
+                cells.len(),
+                header.len()
+            ));
+        }
+        for (name, cell) in header.iter().zip(cells) {
+            columns
+                .get_mut(*name)
+                .expect("a header column")
+                .push(cell.parse().unwrap_or(f64::NAN));
+        }
+    }
+    Ok(columns)
+}
