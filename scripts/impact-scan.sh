@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
 # Runs the 2D impact variants behind docs/impact-notes.md and regenerates that
-# page: how far each run gets, its largest density, and how it ended.
+# page: how far each run gets, its largest density, how it ended, and the main
+# drop's events (`dropmpi analyse`, docs/analysis.md).
 # Usage: scripts/impact-scan.sh          (about 4 minutes on this machine)
-#        scripts/impact-scan.sh --full   (the shipped impact to 56 ms: about 15 minutes)
+#        scripts/impact-scan.sh --full   (adds the shipped impact to its end: about 15 minutes)
 #        add --reuse to analyse the runs already in out/impact-scan again
+# Needs what scripts/prelude.sh sets up: MPICH and HDF5, a release build (or
+# $DROPMPI_BIN, which must have `dropmpi analyse`), and .venv with numpy, h5py
+# and matplotlib for the analysis and figures (scripts/droptools).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 full=0; reuse=0
@@ -14,40 +18,20 @@ for arg in "$@"; do
     *) echo "usage: $0 [--full] [--reuse]" >&2; exit 2 ;;
   esac
 done
-export PATH="$PWD/target/release:$PATH"
-export HDF5_DIR="${HDF5_DIR:-/usr/lib/x86_64-linux-gnu/hdf5/mpich}"
-cargo build --release --locked --quiet
-# The analysis (events, figures) needs numpy, h5py and matplotlib.
-if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import numpy, h5py, matplotlib" 2>/dev/null; then
-  python3 -m venv .venv && .venv/bin/pip install --quiet numpy h5py matplotlib
-fi
+. scripts/prelude.sh
 mkdir -p docs/figures
 out=out/impact-scan
 [ $reuse -eq 0 ] && rm -rf "$out"
 mkdir -p "$out"
-rows=()
+: > "$out/cases.tsv"
 
 run_case() { # name, description, scene, args...
   local name=$1 what=$2 scene=$3; shift 3
   local log="$out/$name.log"
-  local code
-  if [ $reuse -eq 1 ] && [ -f "$log" ]; then
-    code=$(grep -q '^error:' "$log" && echo 3 || echo 0)
-  else
-    RUST_LOG=info dropmpi "$scene" --output "$out/$name" "$@" >"$log" 2>&1
-    code=$?
+  if [ $reuse -eq 0 ] || [ ! -f "$log" ]; then
+    RUST_LOG=info "$bin" "$scene" --output "$out/$name" "$@" >"$log" 2>&1
   fi
-  local csv="$out/$name/diagnostics.csv"
-  local summary
-  summary=$(awk -F, 'NR==1{for(i=1;i<=NF;i++)c[$i]=i; next}
-    {rho=$c["max_density"]; if(rho>m)m=rho; t=$c["time_ms"]; s=$c["spread_diameter"]; if(s>smax)smax=s}
-    END{printf "%.2f | %.4f | %.1f", t, m, smax}' "$csv")
-  local units fluid ending
-  units=$(grep -o "reduced U [0-9.]*" "$log" | head -n1 | awk '{print $3}')
-  fluid=$(grep -o "particles ([0-9]* fluid)" "$log" | head -n1 | tr -dc '0-9')
-  if [ $code -eq 0 ]; then ending="ran to the end"; else
-    ending=$(grep '^error:' "$log" | sed -E 's/.*unstable at (step [0-9]+): particle ([0-9]+): ([a-z]+).*/stopped at \1 (particle \2, \3)/; s/.*left the domain.*/stopped: a particle left the domain/; s/.*behind the wall.*/stopped: a particle behind the wall/'); fi
-  rows+=("| $what | $fluid | $units | $summary | $ending |")
+  printf '%s\t%s\n' "$name" "$what" >> "$out/cases.tsv"
 }
 
 base=input/impact.toml
@@ -58,7 +42,7 @@ else
   run_case shipped "input/impact.toml as shipped (diameter 79.2), to 12 ms" $base --set 'units.end="12 ms"'
 fi
 run_case d39       "diameter 39.6, to 12 ms" $base --set drop.0.diameter=39.6 --set 'units.end="12 ms"'
-run_case d20       "diameter 19.8 (484 particles)" $base "${small[@]}"
+run_case d20       "diameter 19.8" $base "${small[@]}"
 run_case v030      "diameter 19.8, 0.3 m/s" $base "${small[@]}" --set 'units.speed="0.3 m/s"'
 run_case v050      "diameter 19.8, 0.5 m/s" $base "${small[@]}" --set 'units.speed="0.5 m/s"'
 run_case range15   "diameter 19.8, wall.range 1.5" $base "${small[@]}" --set wall.range=1.5
@@ -70,99 +54,179 @@ run_case limit999  "diameter 19.8, run.density_limit 0.999" $base "${small[@]}" 
 sed -e 's/^shape = "disk"/shape = "block"/' -e 's/^diameter = 79.2/n = [22, 22]/' $base > "$out/block.toml"
 run_case block999  "22x22 block relaxed (flat bottom), run.density_limit 0.999" "$out/block.toml" \
   --set run.density_limit=0.999 --set 'domain.min=[-2000.0,-10.0]' --set 'domain.max=[2000.0,2000.0]' --set 'wall.x=[-1500.0,1500.0]'
-.venv/bin/python scripts/impact_events.py "$out/v030" docs/figures/impact-484-0.3ms.png > "$out/events-v030.md"
-if [ $full -eq 1 ]; then
-  .venv/bin/python scripts/impact_events.py "$out/shipped" docs/figures/impact.png > "$out/events-shipped.md"
-fi
-python3 - "$out" > "$out/hugoniot.txt" <<'PY'
-# Shock (Hugoniot) density of the isothermal vdW fluid at T 0.4 for a velocity
-# jump du into a wall: (p2 - p1)(1/rho1 - 1/rho2) = du^2, from rho1 = 1.7746.
-a, b, k, T, rho1 = 2.0, 0.5, 1.0, 0.4, 1.7746
-p = lambda r: r * k * T / (1 - b * r) - a * r * r
-for du in (0.56, 0.93, 1.49, 2.03):
-    lo, hi = rho1, 1.9999999
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if (p(mid) - p(rho1)) * (1 / rho1 - 1 / mid) < du * du: lo = mid
-        else: hi = mid
-    print(f"| {du:.2f} | {lo:.4f} | {lo*b:.4f} |")
+
+# The page: every number from the runs (their logs and `dropmpi analyse`).
+"$py" - "$out" "$full" > docs/impact-notes.md <<'PY' || { echo "impact-scan: the analysis failed" >&2; exit 1; }
+import re
+import sys
+import tomllib
+
+sys.path.insert(0, "scripts")
+from droptools.analysis import AnalysisError, analyse, events, impact_summary
+from droptools import figures
+
+out, full = sys.argv[1], sys.argv[2] == "1"
+cases = [l.rstrip("\n").split("\t") for l in open(f"{out}/cases.tsv") if l.strip()]
+
+
+def log(name):
+    return open(f"{out}/{name}.log").read()
+
+
+def number(text, pattern):
+    m = re.search(pattern + r" ([-0-9.eE+]+)", text)
+    return float(m.group(1)) if m else None
+
+
+def ending(text):
+    err = next((l for l in text.splitlines() if l.startswith("error:")), None)
+    if err is None:
+        return "ran to the end" if "done:" in text else "incomplete (no end line in its log)"
+    m = re.search(r"unstable at (step \d+): particle (\d+): ([a-z]+)", err)
+    if m:
+        return f"stopped at {m.group(1)} (particle {m.group(2)}, {m.group(3)})"
+    if "left the domain" in err:
+        return "stopped: a particle left the domain"
+    return "stopped: " + err[len("error: "):][:100]
+
+
+rows, info = [], {}
+for name, what in cases:
+    text = log(name)
+    fluid = re.search(r"\((\d+) fluid\)", text)
+    r = dict(what=what, fluid=fluid.group(1) if fluid else "-", U=number(text, r"reduced U"), We=number(text, r"We"),
+             gamma=number(text, r"model gamma"), rho=number(text, r"liquid density at T0 ="),
+             ending=ending(text), a=None)
+    try:
+        r["a"] = analyse(f"{out}/{name}")
+    except AnalysisError as e:
+        r["error"] = str(e)
+    info[name] = r
+    a = r["a"]
+    if a is None:
+        rows.append(f"| {what} | {r['fluid']} | {r['U'] or '-'} | - | - | - | - | - | {r['ending']}; analysis: {r['error'][-80:]} |")
+        continue
+    m = a["main_drop"]
+    end = a["run"]["end_ms"]
+    spread = "-" if m["max_spread_mm"] is None else f"{m['max_spread_mm']:.2f} at {m['max_spread_ms']:.2f}"
+    lift = "-" if m["lift_off_ms"] is None else f"{m['lift_off_ms']:.2f}"
+    rows.append(f"| {what} | {r['fluid']} | {r['U']:.4f} | {end:.2f} | {a['checks']['max_density']:.4f} | {spread} | {lift} | "
+                f"{a['fragments']['max_count']} | {r['ending']} |")
+
+
+def event_table(name):
+    """The main drop's events (ms after first contact, mm) and its fragments, from the JSON."""
+    a = info[name]["a"]
+    if a is None:
+        return f"No analysis: {info[name]['error']}\n"
+    end = a["run"]["end_ms"] - (a["run"]["first_contact_ms"] or 0.0)
+    lines = ["| event of the main drop | time after first contact (ms) | size (mm) |", "|---|---|---|"]
+    for e in events(a):
+        if e["time"] is None:
+            lines.append(f"| {e['name']} | not within the run (it ends {end:.2f} ms after first contact) | |")
+        else:
+            size = "" if e["size_mm"] is None else f"{e['size_mm']:.2f}" + (" (bottom above the wall)" if e["name"] == "apex" else "")
+            lines.append(f"| {e['name']} | {e['ms']:.2f} | {size} |")
+    m, fr = a["main_drop"], a["fragments"]
+    for label, key in (("main drop's share of the fluid at lift-off", "lift_off_mass_fraction"),
+                       ("main drop's share at the apex", "apex_mass_fraction"), ("main drop's share at the end", "mass_fraction_last")):
+        if m.get(key) is not None:
+            lines.append(f"| {label} | | {100 * m[key]:.0f} % |")
+    lines.append(f"| fragments: at the end, most at once | | {fr['count']}, {fr['max_count']} |")
+    lines.append(f"| most fluid outside the main drop; largest fragment | | {100 * fr['max_mass_fraction']:.1f} %, "
+                 f"{100 * fr['largest_fragment_fraction']:.1f} % |")
+    if fr["first_ms"] is not None:
+        lines.append(f"| the main drop first holds less than 99 % of the fluid | {fr['first_ms']:.2f} | |")
+    return "\n".join(lines) + f"\n\nIn words: {impact_summary(a)}.\n"
+
+
+def figure(name, png):
+    a = info[name]["a"]
+    if a is not None and info[name]["ending"] == "ran to the end":
+        figures.fig_sequence(a, f"{out}/{name}", png)
+        return True
+    return False
+
+
+w = print
+ref = info.get("d20") or next(iter(info.values()))
+w("# The 2D impact at 0.8 m/s: what the model does")
+w("")
+w("Generated by `scripts/impact-scan.sh` (every number below comes from its runs: their logs and "
+  "`dropmpi analyse`, docs/analysis.md). Each row is `input/impact.toml` with the overrides named: a 2.8 mm "
+  "water drop at 0.8 m/s mapped by We, Re and Bo with the model's gamma"
+  + (f" = {ref['gamma']} (the runs' log; docs/validation.md measures it)" if ref["gamma"] else "") +
+  " (so the reduced speed depends on the drop's size in particles), a Hoover-core wall, isothermal, beta = 1, "
+  "anti-clumping core, and the default stop at density 0.99/b. \"diameter\" is the lattice disk's diameter at "
+  "spacing 0.8 before relaxation. Max spread and lift-off are the main drop's (the largest cluster), in ms "
+  "after its first contact.")
+w("")
+w("| case | fluid particles | reduced U | simulated ms | max density | max spread (mm) at (ms) | lift-off (ms) | fragments (most at once) | how it ended |")
+w("|---|---|---|---|---|---|---|---|---|")
+w("\n".join(rows))
+w("")
+shipped = info.get("shipped")
+w(f"## The shipped impact ({shipped['fluid']} particles, 0.8 m/s)" if shipped else "## The shipped impact")
+w("")
+if full and shipped:
+    w(event_table("shipped"))
+    w(f"Paper (section 4, Fig. 13): maximum spread at {figures.PAPER_MAX_SPREAD_MS} ms, rebound apex at "
+      f"{figures.PAPER_APEX_MS} ms, then a second, smaller spread.")
+    if figure("shipped", "docs/figures/impact.png"):
+        w("")
+        w("![the shipped impact at its stages, coloured by cluster](figures/impact.png)")
+else:
+    w("Run `scripts/impact-scan.sh --full` for the shipped impact to its end (docs/validation.md has it at three "
+      "resolutions).")
+w("")
+v = info.get("v030")
+w(f"## The paper-sized drop ({v['fluid']} particles) at 0.3 m/s" if v else "## The paper-sized drop at 0.3 m/s")
+w("")
+if v:
+    w(event_table("v030"))
+    if figure("v030", "docs/figures/impact-484-0.3ms.png"):
+        w("![the paper-sized drop at 0.3 m/s at its stages, coloured by cluster](figures/impact-484-0.3ms.png)")
+w("")
+
+# Why the contact zone reaches the pole: the sound speed and the shock density of the EOS.
+rho1 = ref["rho"]
+mat = tomllib.load(open(f"{out}/{cases[0][0]}/scene.toml", "rb"))["material"]  # the resolved scene: a, b, k, T
+A, B, K, T = mat["a"], mat["b"], mat["k"], mat["temperature"]
+p = lambda r: r * K * T / (1 - B * r) - A * r * r
+if rho1:
+    c2 = K * T / (1 - B * rho1) ** 2 - 2 * A * rho1
+    U = ref["U"]
+    w("## Why the contact zone reaches the pole")
+    w("")
+    w(f"The vdW fluid at T = {T} has a sound speed of only c = {c2 ** 0.5:.2f} (c^2 = dp/drho = {c2:.1f} at the "
+      f"liquid density {rho1}), so the We-matched speed of the paper-sized drop, U = {U:.4f}, is a Mach number of "
+      f"{U / c2 ** 0.5:.2f}: the model liquid is very compressible against this impact. The shock (Hugoniot) state "
+      "of a velocity jump du into the wall, from the jump conditions with this EOS, at the runs' reduced speeds:")
+    w("")
+    w("| velocity jump du (a run's reduced U) | shock density | as a fraction of 1/b |")
+    w("|---|---|---|")
+    for du in sorted({r["U"] for r in info.values() if r["U"]}):
+        lo, hi = rho1, 1 / B - 1e-7
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if (p(mid) - p(rho1)) * (1 / rho1 - 1 / mid) < du * du:
+                lo = mid
+            else:
+                hi = mid
+        w(f"| {du:.4f} | {lo:.4f} | {lo * B:.4f} |")
+    w("")
+    small = [(n, r) for n, r in info.items() if r["what"].startswith("diameter 19.8") and "m/s" not in r["what"]]
+    small += [(n, r) for n, r in info.items() if n == "block999"]
+    ran = [r["what"] for n, r in small if r["ending"] == "ran to the end"]
+    other = [f"{r['what']} ({r['ending']})" for n, r in small if r["ending"] != "ran to the end"]
+    w("The paper-sized drop at 0.8 m/s: " + ("ran to the end: " + "; ".join(ran) if ran else "none ran to the end") +
+      ("; did not: " + "; ".join(other) if other else "") + " (table above). The reduced speed of a We-matched "
+      "impact falls as 1/sqrt(D) at a fixed gamma (the table's U against the diameter).")
+    w("")
+    if ref["We"]:
+        w(f"Why the film spreads so far: for a 2D drop on this frictionless (core-only) wall, an energy balance with no "
+          f"dissipation, kinetic energy (rho U^2/2) pi R^2 into two free surfaces 2 gamma D_max, gives D_max / D = "
+          f"pi We / 16, {3.141592653589793 * ref['We'] / 16:.1f} at We {ref['We']}. A 3D drop on a no-slip wall spreads "
+          "far less; the paper's 2D spread is not that of this energy balance.")
 PY
-{
-cat <<'MD'
-# The 2D impact at 0.8 m/s: what the model does
-
-Generated by `scripts/impact-scan.sh` (every number below comes from that run).
-Each row is `input/impact.toml` with the overrides named: a 2.8 mm water drop
-at 0.8 m/s mapped by We, Re and Bo with the model's gamma = 2.29 (measured, docs/validation.md) (so the
-reduced speed depends on the drop's size in particles), a Hoover-core wall
-c_r = 30, range 1.0, isothermal T = 0.4, beta = 1, anti-clumping core, and the
-default stop at density 0.99/b. "diameter" is the lattice disk's diameter at
-spacing 0.8 before relaxation (19.8 gives 484 particles, D = 18.6 relaxed).
-
-| case | fluid particles | reduced U | simulated ms | max density | max spread (reduced) | how it ended |
-|---|---|---|---|---|---|---|
-MD
-printf '%s\n' "${rows[@]}"
-cat <<'MD'
-
-## The shipped impact (7,668 particles, 0.8 m/s) to 56 ms
-MD
-if [ $full -eq 1 ]; then
-  cat "$out/events-shipped.md"
-  cat <<'MD'
-
-Paper (section 4, Fig. 13): maximum spread at 8.4 ms, rebound apex at 29.4 ms,
-then a second, smaller spread. Here the drop spreads into a thin film with
-thick rims, the rims pull it back, the whole drop gathers, jets upward and
-lifts off as one drop; it rises far higher and later than the paper's.
-
-![snapshots of the shipped impact](figures/impact.png)
-MD
-else
-  echo "Run \`scripts/impact-scan.sh --full\` for the 56 ms run (about 9 minutes on one core; docs/validation.md has it at three resolutions)."
-fi
-cat <<'MD'
-
-## The paper-sized drop (484 particles) at 0.3 m/s
-MD
-cat "$out/events-v030.md"
-cat <<'MD'
-
-![snapshots, 484 particles at 0.3 m/s](figures/impact-484-0.3ms.png)
-
-## Why the contact zone reaches the pole
-
-The vdW fluid at T = 0.4 has a sound speed of only about 4.3 (c^2 = 18.6 at
-rho 1.75), so the We-matched speed U = 1.49 is a Mach number of 0.35: the
-model liquid is very compressible against this impact, where real water
-(Mach 5e-4) is not. The shock (Hugoniot) state of a velocity jump du into
-the wall, from the jump conditions with this EOS:
-
-| velocity jump du | shock density | as a fraction of 1/b |
-|---|---|---|
-MD
-cat "$out/hugoniot.txt"
-cat <<'MD'
-
-So the 0.8 m/s impact of the paper-sized drop (484 particles, U = 1.49) puts
-the contact zone at 0.98/b even in a perfect continuum, and SPH's overshoot at
-the first (point) contact crosses the run's 0.99/b check within a few steps.
-A softer wall (range 1.5, 2) or beta = 2 does not remove the overshoot
-(rows above); beta = 4 does, and so does allowing densities up to 0.999/b,
-as for the flat-bottomed (block) drop: those runs reach 56 ms with the
-largest densities in the table.
-
-Matching We at fixed gamma makes the reduced speed fall as 1/sqrt(D): at 4x
-the particles (D 39.6) and at 16x (D 79.2, 7,668 particles, the size
-`input/impact.toml` ships with) the contact stays below 0.99/b (rows above).
-docs/validation.md follows both to 56 ms. Slower impacts of the 484-particle
-drop (0.3 and 0.5 m/s) run through.
-
-Why the film spreads so far: for a 2D drop on this frictionless (core-only)
-wall, an energy balance with no dissipation, kinetic energy (rho U^2/2) pi R^2
-into two free surfaces 2 gamma D_max, gives D_max / D = pi We / 16, about 4.8
-at We 24.6. A 3D drop on a no-slip wall spreads far less; the paper's 2D
-spread is not that of this energy balance.
-MD
-} > docs/impact-notes.md
 echo "wrote docs/impact-notes.md"

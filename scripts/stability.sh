@@ -3,7 +3,8 @@
 # input/stress/ to its end on 1 and 2 ranks, the impact speed each drop
 # resolution survives, the lattice spacing a block survives, and what keeps
 # energy-mode splashes warm. Each run is analysed by scripts/stability/analyse.py
-# (numpy, h5py in .venv); scripts/stability/report.py writes docs/stability.md.
+# (its checks and budgets from `dropmpi analyse`, docs/analysis.md; numpy in
+# .venv); scripts/stability/report.py writes docs/stability.md.
 #
 #   scripts/stability.sh               everything (about 1.5 hours on 2 cores; the
 #                                      D 158.4 impacts are 15-20 minutes each)

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# Validation against Bai et al. 2015 and physics.md §11. Each case runs its
+# Validation against Bai et al. 2015 and docs/model.md. Each case runs its
 # scenes with `mpirun -n 2`, analyses them with scripts/validate/<case>.py
-# (numpy, h5py, matplotlib in .venv), which writes out/validate/<case>/results.json
-# and figures under docs/figures/validation/; then docs/validation.md is
+# (numpy, h5py, matplotlib in .venv; impact events, fragments, contact angles
+# from `dropmpi analyse`, docs/analysis.md, through scripts/droptools), which
+# writes out/validate/<case>/results.json and figures under
+# docs/figures/validation/ (or $VALIDATE_FIGURES); then docs/validation.md is
 # rebuilt from every results.json present.
 #
 #   scripts/validate.sh                 every case (about 80 minutes on 2 cores)
@@ -77,15 +79,19 @@ case_coalescence() {
 }
 
 case_impact() {
+  # A snapshot every 0.25 ms at the dt cap 0.05 (events are timed to the snapshot
+  # interval, docs/analysis.md): every 20 (D / 19.8)^1.5 steps.
   for d in 19.8 39.6 79.2; do
-    run "impact/d$d" input/impact.toml --set drop.0.diameter=$d
+    run "impact/d$d" input/impact.toml --set drop.0.diameter=$d \
+      --set output.snapshot_every="$(awk -v d=$d 'BEGIN {printf "%d", 20 * (d / 19.8) ^ 1.5 + 0.5}')"
   done
   $py scripts/validate/impact.py "$root"
 }
 
 # Paper Fig. 15 and 16 at D 79.2 (0.8 m/s and 1x water are impact/d79.2).
 case_sweeps() {
-  [ -f "$root/impact/d79.2/diagnostics.csv" ] || run impact/d79.2 input/impact.toml --set drop.0.diameter=79.2
+  [ -f "$root/impact/d79.2/diagnostics.csv" ] || run impact/d79.2 input/impact.toml --set drop.0.diameter=79.2 \
+    --set output.snapshot_every=160
   for u in 0.3 0.65; do
     run "sweeps/speed$u" input/impact.toml --set "units.speed=\"$u m/s\""
   done
@@ -106,13 +112,14 @@ case_sessile() {
   $py scripts/validate/sessile.py "$root"
 }
 
-# Wall strength at each resolution (physics.md §12 item 4), to 56 ms, and the
+# Wall strength at each resolution (docs/model.md, the wall), to 56 ms, and the
 # paper's literal scene (its wall c_r = 1.5 is refused; run anyway, it leaks).
+# Snapshots at the scene's interval: the events come from them (dropmpi analyse).
 case_walls() {
   for d in 19.8 39.6 79.2; do
     for c in 10 30 100; do
       if [ "$d-$c" = 79.2-30 ] && [ -f "$root/impact/d79.2/diagnostics.csv" ]; then continue; fi
-      run "walls/d$d-c$c" input/impact.toml --set drop.0.diameter=$d --set wall.strength=$c --set output.snapshot_every=1000000
+      run "walls/d$d-c$c" input/impact.toml --set drop.0.diameter=$d --set wall.strength=$c
     done
   done
   run walls/paper input/impact-paper.toml
@@ -136,16 +143,22 @@ case_accuracy() {
   run accuracy/coal-dt0.02 $c19 --set time.dt=0.02
   run accuracy/coal-dt0.005 $c19 --set time.dt=0.005
   run accuracy/coal-adaptive $c19 --set time.mode=adaptive
-  local i15=(input/impact.toml $quiet --set 'units.end="15 ms"')
+  # The impact's events come from its snapshots (dropmpi analyse), to their
+  # interval: a snapshot about every 0.05 ms at the dt cap 0.05 (0.6 % of the
+  # paper's 8.4 ms), i.e. every 4 (D / 19.8)^1.5 steps (the time unit shrinks
+  # as D^-1.5 under We matching).
+  every() { awk -v d="$1" 'BEGIN {printf "%d", 4 * (d / 19.8) ^ 1.5 + 0.5}'; }
+  local i15=(input/impact.toml --set 'units.end="15 ms"')
   for d in 19.8 39.6 56.0 79.2 112.0; do
     # Larger drops take longer to relax (the sound crossing time grows with D).
     local relax; relax=$(awk -v d=$d 'BEGIN {printf "%d", (d > 79.2 ? 2000 * d / 79.2 : 2000)}')
-    run "accuracy/imp-d$d" "${i15[@]}" --set drop.0.diameter=$d --set relax.steps=$relax
+    run "accuracy/imp-d$d" "${i15[@]}" --set drop.0.diameter=$d --set relax.steps=$relax --set output.snapshot_every="$(every $d)"
   done
-  run accuracy/imp-h3.0 "${i15[@]}" --set material.h=3.0
-  run accuracy/imp-fixed0.05 "${i15[@]}" --set time.mode=fixed --set time.dt=0.05
-  run accuracy/imp-fixed0.025 "${i15[@]}" --set time.mode=fixed --set time.dt=0.025
-  run accuracy/imp-uncapped "${i15[@]}" --set time.dt_max=1.0
+  local i79=("${i15[@]}" --set output.snapshot_every="$(every 79.2)")
+  run accuracy/imp-h3.0 "${i79[@]}" --set material.h=3.0
+  run accuracy/imp-fixed0.05 "${i79[@]}" --set time.mode=fixed --set time.dt=0.05
+  run accuracy/imp-fixed0.025 "${i79[@]}" --set time.mode=fixed --set time.dt=0.025
+  run accuracy/imp-uncapped "${i79[@]}" --set time.dt_max=1.0
   $py scripts/validate/accuracy.py "$root" docs/accuracy-cost.md
 }
 

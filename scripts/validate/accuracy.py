@@ -1,3 +1,4 @@
+#!/usr/bin/env python3
 """Accuracy against cost (issue: "show what accuracy costs in time"), and the
 convergence reruns. Writes docs/accuracy-cost.md (argv[2]), its Pareto figure
 and out/validate/accuracy/results.json (convergence rows for validation.md).
@@ -7,13 +8,20 @@ Each run of validate.sh's accuracy case changes one setting of a shipped scene:
     oscillation period), made dimensionless with the capillary time
     sqrt(rho R^3 / gamma(h)), gamma from the Laplace case, R the merged drop's
     radius at its final centre density;
-  impact to 15 ms (physical units through [units]): the maximum spread
-    diameter and its time (scripts/impact_events.py).
+  impact to 15 ms (physical units through [units]): the main drop's maximum
+    spread and its time, from `dropmpi analyse` (docs/analysis.md; their precision
+    is the snapshot interval, listed).
 Errors are against the most expensive setting of each series (the finest
 resolution), which is named: no analytic answer exists for either quantity
 (the paper's 54 and 8.4 ms are shown beside, not used as the reference).
 Cost: seconds of the time loop (run log; start-up and relaxation excluded,
 they are listed apart) x ranks = core-seconds, per simulated time unit.
+
+usage: scripts/validate/accuracy.py ROOT PAGE   (scripts/validate.sh accuracy: ROOT
+       out/validate, PAGE docs/accuracy-cost.md)
+
+Needs numpy, h5py, matplotlib (scripts/prelude.sh makes .venv) and a dropmpi binary with
+`analyse`.
 """
 import json
 import os
@@ -25,13 +33,17 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-from common import centre_radius, figure_path, fluid, ke_maxima, load_csv, read_snapshot, run_cost, snapshots, write_results  # noqa: E402
-from impact_events import events  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from common import analysis_of, centre_radius, figure_path, ke_maxima, log_facts, run_cost, write_results  # noqa: E402
+from droptools.diagnostics import load_diagnostics  # noqa: E402
+from droptools.snapshots import fluid, read_snapshot, snapshot_paths  # noqa: E402
 
 root, page = sys.argv[1], sys.argv[2]
 base = f"{root}/accuracy"
-gammas = json.load(open(f"{root}/laplace/gamma.json"))
+# The Laplace case's gamma(h, T): without it (laplace not run yet) the coalescence
+# intervals are not made dimensionless.
+GAMMA_JSON = f"{root}/laplace/gamma.json"
+gammas = json.load(open(GAMMA_JSON)) if os.path.exists(GAMMA_JSON) else {}
 
 # name, what changes, resolution (drop diameter), h, dt label
 COALESCENCE = [
@@ -56,6 +68,9 @@ IMPACT = [
     ("imp-uncapped", "adaptive, no cap", 79.2, 2.5, "adaptive, no cap"),
 ]
 REF_C, BASE_C, REF_I, BASE_I = "coal-d39.6", "coal-d19.8", "imp-d112.0", "imp-d79.2"
+TABLE1_FIRST = (32, 90, 146, 203)  # the paper's Table 1, KE maxima 1-4
+PAPER_SPREAD_MS = 8.4  # the paper's time of maximum spread (Fig. 13)
+MIN_SNAPSHOTS = 10  # fewer give no events worth the name
 # The first four KE maxima (two periods): later ones blur as the oscillation
 # decays into coupled modes, at a rate that differs with resolution.
 MAXIMA = 4
@@ -74,21 +89,20 @@ def coalescence(name, dia, h):
         r["log_error"] = "the log has no end line: the run did not finish"
     if r["log_error"]:
         return r
-    d = load_csv(out)
+    d = load_diagnostics(out)
     # The period grows as D^1.5: so do the window that singles out a maximum
     # and the start-up time skipped (common.ke_maxima's 15 and 5 at D 19.8).
     scale = (dia / 19.8) ** 1.5
     peaks = ke_maxima(d["time"], d["kinetic_energy"], window=15.0 * scale, after=5.0 * scale)
-    last = read_snapshot(snapshots(out)[-1])
-    x, rho, _ = fluid(last)
-    _, R, rho_c = centre_radius(x, rho)
+    last = fluid(read_snapshot(snapshot_paths(out)[-1]))
+    _, R, rho_c = centre_radius(last["position"], last["density"])
     # Energy mode: the surface energy freed by the merger heats the drop,
     # more for a smaller drop (gamma falls as T rises).
-    r["t_end"] = float(last["temperature"][last["kind"] == 0].mean())
-    gamma = gammas[f"{h:.1f},0.4"]
+    r["t_end"] = float(last["temperature"].mean())
+    gamma = gammas.get(f"{h:.1f},0.4")
     r.update(peaks=peaks, R=R, rho=rho_c, gamma=gamma, spacing_ratio=h_over_spacing(h, rho_c),
              per_unit=cost["loop_seconds"] * cost["ranks"] / cost["end"])
-    if len(peaks) >= MAXIMA:
+    if len(peaks) >= MAXIMA and gamma is not None:
         r["interval"] = float(np.diff(peaks[:MAXIMA]).mean())
         r["dimensionless"] = r["interval"] / np.sqrt(rho_c * R ** 3 / gamma)
     return r
@@ -102,16 +116,25 @@ def impact(name, dia, h):
         r["log_error"] = "the log has no end line: the run did not finish"
     if r["log_error"]:
         return r
-    ev, end_ms = events(out)
-    d = load_csv(out)
-    ms_per_unit = d["time_ms"][-1] / d["time"][-1]
-    rho = 1.78
-    r.update(spacing_ratio=h_over_spacing(h, rho), per_unit=cost["loop_seconds"] * cost["ranks"] / end_ms, end_ms=end_ms,
-             reduced_per_ms=1 / ms_per_unit)
-    r["spread_end"] = float(d["spread_diameter_mm"][-1])
-    spread = ev.get("maximum spread")
-    if spread is not None and spread[0] < end_ms - 0.5:
-        r["t_max"], r["spread_max"] = spread
+    a, err = analysis_of(out)
+    if a is None:
+        r["log_error"] = "analysis refused: " + err
+        return r
+    run, m = a["run"], a["main_drop"]
+    if run["snapshots"] < MIN_SNAPSHOTS:
+        r["log_error"] = f"only {run['snapshots']} snapshots: too few for the events (scripts/validate.sh writes them through the impact)"
+        return r
+    end_ms, ms_per_unit = run["end_ms"], run["units"]["time_s"] * 1e3
+    # The model's liquid density at the run's temperature (its log).
+    rho = log_facts(out)["liquid_density"]
+    r.update(spacing_ratio=h_over_spacing(h, rho) if rho else float("nan"), per_unit=cost["loop_seconds"] * cost["ranks"] / end_ms,
+             end_ms=end_ms, reduced_per_ms=1 / ms_per_unit, interval_ms=(run["snapshot_interval"] or float("nan")) * ms_per_unit,
+             snapshots=run["snapshots"])
+    last = a["snapshots"][-1]["main"]
+    r["spread_end"] = last["spread"] * run["units"]["length_m"] * 1e3 if last else float("nan")
+    # A maximum in the last snapshot is a film still spreading, not a maximum.
+    if m["max_spread_time"] is not None and run["first_contact_time"] + m["max_spread_time"] < run["end_time"] - 0.5 * (run["snapshot_interval"] or 0):
+        r["t_max"], r["spread_max"] = m["max_spread_ms"], m["max_spread_mm"]
     return r
 
 
@@ -172,23 +195,29 @@ for r in coal.values():
     lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | {pk} | "
                  f"{r.get('interval', float('nan')):.1f} | {r.get('dimensionless', float('nan')):.4f} | "
                  f"{'reference' if r['name'] == REF_C else pct(r.get('error'))} | {r['t_end']:.3f} | {r['per_unit'] / r['ranks']:.4f} | {r['per_unit']:.3f} | {r['seconds']:.0f} |")
-lines += ["", "The paper's Table 1 gives maxima 32, 90, 146, 203 (mean interval 57 over these four) at its resolution (our D 19.8 row)."]
+if not gammas:
+    lines += ["", f"No `{GAMMA_JSON}`: run `scripts/validate.sh laplace` first, then `REUSE=1 scripts/validate.sh accuracy`, "
+              "for the intervals over the capillary time."]
+lines += ["", f"The paper's Table 1 gives maxima {', '.join(str(t) for t in TABLE1_FIRST)} (mean interval "
+          f"{np.diff(TABLE1_FIRST).mean():.0f} over these {len(TABLE1_FIRST)}) at its resolution (our D 19.8 row)."]
 
 lines += ["", "## Impact (0.8 m/s, to 15 ms)", "",
-          "| setting | fluid particles | D / 0.8 | h / spacing | dt | max spread (mm) | at (ms) | spread error | time error | spread at 15 ms (mm) | wall-clock s per ms | core-s per ms | job wall-clock (s) |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+          "| setting | fluid particles | D / 0.8 | h / spacing | dt | snapshot interval (ms) | max spread (mm) | at (ms) | spread error | time error | spread at 15 ms (mm) | wall-clock s per ms | core-s per ms | job wall-clock (s) |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 for r in imp.values():
     if stopped(r):
-        msg = stopped(r).replace("error: ", "")
-        lines.append(f"| {r['what']} | {r.get('fluid') or '-'} | {r['dia'] / 0.8:.1f} | - | {r['dt']} | stopped: {msg[:110]} | - | - | - | - | - | - | {r.get('seconds') or '-'} |")
+        msg = stopped(r)
+        msg = ("stopped: " + msg.replace("error: ", "")) if msg.startswith("error:") else msg
+        lines.append(f"| {r['what']} | {r.get('fluid') or '-'} | {r['dia'] / 0.8:.1f} | - | {r['dt']} | - | {msg[:140]} | - | - | - | - | - | - | {r.get('seconds') or '-'} |")
         continue
     if "t_max" not in r:
-        lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | no recoil of 5 % before 15 ms (still spreading) | - | - | - | {r['spread_end']:.2f} | {r['per_unit'] / r['ranks']:.2f} | {r['per_unit']:.2f} | {r['seconds']:.0f} |")
+        lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | {r['interval_ms']:.3f} | no recoil of 5 % before the end (still spreading) | - | - | - | {r['spread_end']:.2f} | {r['per_unit'] / r['ranks']:.2f} | {r['per_unit']:.2f} | {r['seconds']:.0f} |")
         continue
     isref = r["name"] == REF_I
-    lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | {r['spread_max']:.2f} | {r['t_max']:.2f} | "
+    lines.append(f"| {r['what']} | {r['fluid']} | {r['dia'] / 0.8:.1f} | {r['spacing_ratio']:.2f} | {r['dt']} | {r['interval_ms']:.3f} | {r['spread_max']:.2f} | {r['t_max']:.2f} | "
                  f"{'reference' if isref else pct(r.get('err_spread'))} | {'reference' if isref else pct(r.get('err_time'))} | {r['spread_end']:.2f} | {r['per_unit'] / r['ranks']:.2f} | {r['per_unit']:.2f} | {r['seconds']:.0f} |")
-lines += ["", "The paper's maximum spread is at 8.4 ms (its resolution is our D 19.8 row)."]
+lines += ["", f"The paper's maximum spread is at {PAPER_SPREAD_MS} ms (its resolution is our D 19.8 row). The events' "
+          "precision is the snapshot interval (its column): a time error below it is not resolved."]
 
 # Pareto plot.
 fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))

@@ -1,8 +1,14 @@
-"""Coalescence (paper Table 1, physics.md §8 and §11): the kinetic-energy
+#!/usr/bin/env python3
+"""Coalescence (paper Table 1, docs/model.md): the kinetic-energy
 maxima of two tangent drops that merge and oscillate.
 
 The KE of the merging pair peaks twice per oscillation period (the drop
 passes through round with most speed). Peaks: common.ke_maxima.
+
+usage: scripts/validate/coalescence.py ROOT   (ROOT: out/validate; scripts/validate.sh
+       coalescence, after laplace: it reads ROOT/laplace/gamma.json)
+
+Needs numpy, h5py, matplotlib (scripts/prelude.sh makes .venv).
 """
 import json
 import os
@@ -13,7 +19,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from common import figure_path, fluid, ke_maxima as maxima, load_csv, read_snapshot, snapshots, verdict, write_results
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from common import centre_radius, figure_path, ke_maxima as maxima, verdict, write_results  # noqa: E402
+from droptools.diagnostics import load_diagnostics  # noqa: E402
+from droptools.snapshots import fluid, read_snapshot, snapshot_info, snapshot_paths  # noqa: E402
 
 TABLE1 = [32, 90, 146, 203, 258, 311, 364, 414, 464]
 
@@ -21,14 +30,14 @@ root = sys.argv[1]
 
 
 def elongation(out, at=56.0):
-    best = min(snapshots(out), key=lambda p: abs(read_snapshot(p)["time"] - at))
-    s = read_snapshot(best)
-    x, _, _ = fluid(s)
+    best = min(snapshot_paths(out), key=lambda p: abs(snapshot_info(p)["time"] - at))
+    s = fluid(read_snapshot(best, ("kind", "position")))
+    x = s["position"]
     return (x[:, 0].max() - x[:, 0].min()) / (x[:, 1].max() - x[:, 1].min()), s["time"]
 
 
 gamma = json.load(open(f"{root}/laplace/gamma.json"))["2.5,0.4"] if os.path.exists(f"{root}/laplace/gamma.json") else None
-runs = [("beta", "beta = 1 only (physics.md §8)"), ("eta0.0", "eta = 0"), ("eta0.03", "eta = 0.03"), ("eta0.1", "eta = 0.1")]
+runs = [("beta", "beta = 1 only (docs/model.md, artificial viscosity)"), ("eta0.0", "eta = 0"), ("eta0.03", "eta = 0.03"), ("eta0.1", "eta = 0.1")]
 rows, lines = [], ["| run | KE maxima (time) | mean interval | elongation at t = 56 |", "|---|---|---|---|"]
 fig, ax = plt.subplots(figsize=(8, 4))
 results = {}
@@ -36,7 +45,7 @@ for name, label in runs:
     out = f"{root}/coalescence/{name}"
     if not os.path.exists(f"{out}/diagnostics.csv"):
         continue
-    d = load_csv(out)
+    d = load_diagnostics(out)
     t, ke = d["time"], d["kinetic_energy"]
     peaks = maxima(t, ke)
     intervals = np.diff(peaks)
@@ -44,8 +53,8 @@ for name, label in runs:
     results[name] = (peaks, intervals, e)
     ax.plot(t, ke, lw=0.8, label=label)
     lines.append(f"| {label} | {', '.join(f'{p:.1f}' for p in peaks)} | {intervals.mean():.1f} | {e:.3f} (t = {te:.0f}) |")
-ax.set_xlabel("time")
-ax.set_ylabel("kinetic energy")
+ax.set_xlabel("time (reduced)")
+ax.set_ylabel("kinetic energy (reduced)")
 ax.set_yscale("log")
 for tt in TABLE1:
     ax.axvline(tt, color="k", lw=0.3, ls=":")
@@ -68,13 +77,16 @@ if "beta" in results:
     early = np.diff(peaks[:6]).mean()
     rows.append(dict(quantity="mean interval of maxima 1-6 (KE well above the jitter, see the figure)", measured=f"{early:.1f}", target="54 +-15 %", verdict=verdict(abs(early / 54 - 1) <= 0.15) + f" ({100 * (early / 54 - 1):+.1f} %)"))
     rows.append(dict(quantity="elongation (x extent / y extent) at t = 56", measured=f"{e:.3f}", target="paper Fig. 4: elongated (no number given)", verdict="reported"))
-text = "`input/coalescence.toml`: two relaxed disks of 484 particles, tangent, energy mode (T starts at 0.4), beta = 1, anti-clumping, kappa = 1, dt 0.01, 50000 steps; the sweep adds `[viscosity] shear = eta`.\n\n" + "\n".join(lines)
+beta_out = f"{root}/coalescence/beta"
+merged = fluid(read_snapshot(snapshot_paths(beta_out)[-1], ("kind", "position", "density"))) if "beta" in results else None
+text = f"`input/coalescence.toml`: two relaxed disks of {merged.rows() // 2 if merged else '?'} particles, tangent, energy mode (T starts at 0.4), beta = 1, anti-clumping, kappa = 1, dt 0.01, 50000 steps; the sweep adds `[viscosity] shear = eta`.\n\n" + "\n".join(lines)
 if gamma and "beta" in results:
-    n, rho = 968, 1.775
-    R = np.sqrt(n / (np.pi * rho))
+    # The merged drop at the end: its particle count and centre density (common.centre_radius).
+    n = merged.rows()
+    _, R, rho = centre_radius(merged["position"], merged["density"])
     t2 = 2 * np.pi * np.sqrt(rho * R ** 3 / (6 * gamma))
     t3 = 2 * np.pi * np.sqrt(rho * R ** 3 / (8 * gamma))
-    text += (f"\n\n**What the formulas predict** (merged drop N = 968, rho 1.775, R = {R:.2f}, gamma = {gamma:.2f} from the Laplace case): "
+    text += (f"\n\n**What the formulas predict** (merged drop N = {n}, centre density {rho:.3f} at the end, R = {R:.2f}, gamma = {gamma:.2f} from the Laplace case): "
              f"KE peaks twice per period, so the interval is half the period. 2D (n = 2 mode of a cylinder, omega^2 = 6 gamma/(rho R^3)): "
              f"interval {t2 / 2:.1f}. The 3D Rayleigh formula the paper uses (omega^2 = 8 gamma/(rho R^3)): interval {t3 / 2:.1f}. "
              f"With the paper's gamma = 5 these become {t2 / 2 * np.sqrt(gamma / 5):.1f} and {t3 / 2 * np.sqrt(gamma / 5):.1f}.")
@@ -88,25 +100,25 @@ if len(results) > 1:
 SNAP_TIMES = (0, 10, 30, 56, 90, 146, 250, 500)
 figures = ["coalescence-ke.png"]
 if os.path.exists(f"{root}/coalescence/beta/diagnostics.csv"):
-    paths = snapshots(f"{root}/coalescence/beta")
-    times = np.array([read_snapshot(p)["time"] for p in paths])
+    paths = snapshot_paths(f"{root}/coalescence/beta")
+    times = np.array([snapshot_info(p)["time"] for p in paths])
     fig, axes = plt.subplots(2, 4, figsize=(13, 6.5), constrained_layout=True)
     for ax, want in zip(axes.flat, SNAP_TIMES):
-        s = read_snapshot(paths[int(np.argmin(abs(times - want)))])
-        keep = s["kind"] == 0
-        x, origin = s["position"][keep], s["origin"][keep]
+        s = fluid(read_snapshot(paths[int(np.argmin(abs(times - want)))], ("kind", "position", "origin")))
+        x, origin = s["position"], s["origin"]
         ax.scatter(x[:, 0], x[:, 1], c=np.where(origin == 0, "tab:blue", "tab:red"), s=2)
         ax.set_xlim(-24, 24)
         ax.set_ylim(-21, 21)
         ax.set_aspect("equal")
         ax.set_title(f"t = {s['time']:.0f}")
+        ax.set_xlabel("x (reduced)")
+        ax.set_ylabel("y (reduced)")
     fig.suptitle("Coalescence (beta only), coloured by drop of origin (paper Fig. 4)")
     fig.savefig(figure_path("coalescence-snapshots.png"), dpi=80)
     figures.append("coalescence-snapshots.png")
     # How far particles of one drop entered the other by the last snapshot.
-    s = read_snapshot(paths[-1])
-    keep = s["kind"] == 0
-    x, origin = s["position"][keep], s["origin"][keep]
+    s = fluid(read_snapshot(paths[-1], ("kind", "position", "origin")))
+    x, origin = s["position"], s["origin"]
     axis = x[origin == 1].mean(axis=0) - x[origin == 0].mean(axis=0)
     axis /= np.linalg.norm(axis)
     proj = (x - x.mean(axis=0)) @ axis
@@ -115,4 +127,9 @@ if os.path.exists(f"{root}/coalescence/beta/diagnostics.csv"):
              "particles lie more than 2 length units inside the other drop's half (the paper describes the interface "
              "blurring by diffusion). Here the particles carry no thermal motion (the temperature is a field of the "
              "model, not particle jitter), so the two halves mix only by the flow itself.")
-write_results(root, "coalescence", "Coalescence (paper §3, Table 1)", rows, text, figures)
+said = ""
+if "beta" in results:
+    pk = results["beta"][0]
+    said = (f"KE maxima (beta only) at {', '.join(f'{p:.0f}' for p in pk[:6])}: mean interval of the first six "
+            f"{np.diff(pk[:6]).mean():.1f} against the paper's 54")
+write_results(root, "coalescence", "Coalescence (paper §3, Table 1)", rows, text, figures, summary=said)

@@ -1,49 +1,32 @@
-"""Shared helpers of the validation analyses (scripts/validate/*.py)."""
-import csv
-import glob
+"""Shared helpers of the validation analyses (scripts/validate/*.py): results.json,
+verdicts, figure paths, the drop's centre radius, kinetic-energy maxima and run costs.
+Snapshots, diagnostics.csv and the analysis JSON come from the droptools package
+(scripts/droptools). Needs numpy, h5py and matplotlib: scripts/prelude.sh makes .venv.
+
+Figures go to docs/figures/validation of the repository, or to $VALIDATE_FIGURES.
+"""
 import json
 import os
+import sys
 
-import h5py
 import numpy as np
 
-FIGURES = "docs/figures/validation"
-
-
-def load_csv(out):
-    rows = list(csv.DictReader(open(os.path.join(out, "diagnostics.csv"))))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0].keys()}
-
-
-def snapshots(out):
-    """Snapshot paths of a run, in step order."""
-    return sorted(glob.glob(os.path.join(out, "snapshots", "snap_*.h5")))
-
-
-def read_snapshot(path):
-    with h5py.File(path, "r") as f:
-        p = f["particles"]
-        d = {k: p[k][()] for k in p.keys()}
-        d["time"] = float(f.attrs["time"])
-        d["step"] = int(f.attrs["step"])
-    return d
-
-
-def fluid(snap):
-    """Positions, densities and pressures of the fluid particles."""
-    keep = snap["kind"] == 0
-    return snap["position"][keep], snap["density"][keep], snap["pressure"][keep]
+SCRIPTS = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, SCRIPTS)
+REPO = os.path.dirname(SCRIPTS)
+FIGURES = os.environ.get("VALIDATE_FIGURES") or os.path.join(REPO, "docs", "figures", "validation")
 
 
 def verdict(ok):
     return "pass" if ok else "**miss**"
 
 
-def write_results(root, case, title, rows, text="", figures=()):
-    """rows: dicts with quantity, measured, target, verdict (and optional note)."""
+def write_results(root, case, title, rows, text="", figures=(), summary=""):
+    """rows: dicts with quantity, measured, target, verdict (and optional note); summary:
+    what the case found, in words with its measured numbers (report.py's discussion)."""
     path = os.path.join(root, case, "results.json")
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    json.dump({"case": case, "title": title, "rows": rows, "text": text, "figures": list(figures)},
+    json.dump({"case": case, "title": title, "rows": rows, "text": text, "figures": list(figures), "summary": summary},
               open(path, "w"), indent=1)
     for r in rows:
         print(f"{case}: {r['quantity']}: {r['measured']} (target {r['target']}) {r['verdict']}")
@@ -99,3 +82,46 @@ def run_cost(out):
     return dict(steps=int(done.group(1)) if done else None, end=float(done.group(2)) if done else None,
                 loop_seconds=float(done.group(3)) if done else None, fluid=int(fluid.group(1)) if fluid else None,
                 log_error=err, seconds=cost.get("seconds"), ranks=cost.get("ranks", 2))
+
+
+def log_facts(out):
+    """What a run's log (OUT.log) says of its units: gamma (the model's, used by [units]),
+    We, Re, Bo, reduced speed U, liquid density at T0, fluid particles (None where absent)."""
+    import re
+    text = open(f"{out}.log").read() if os.path.exists(f"{out}.log") else ""
+    num = r"([-0-9.eE+]+)"
+    get = lambda pat: (lambda m: float(m.group(1)) if m else None)(re.search(pat, text))
+    return dict(gamma=get(r"model gamma " + num), We=get(r"We " + num), Re=get(r"Re " + num), Bo=get(r"Bo " + num),
+                U=get(r"reduced U " + num), liquid_density=get(r"liquid density at T0 = " + num),
+                fluid=(lambda m: int(m.group(1)) if m else None)(re.search(r"\((\d+) fluid\)", text)))
+
+
+def scene(out):
+    """The run's resolved scene (OUT/scene.toml) as a dict ({} when absent)."""
+    import tomllib
+    path = os.path.join(out, "scene.toml")
+    return tomllib.load(open(path, "rb")) if os.path.exists(path) else {}
+
+
+def analysis_of(out, **kw):
+    """(analysis, None), or (None, the reason) when `dropmpi analyse` refuses the run."""
+    from droptools.analysis import AnalysisError, analyse
+    try:
+        return analyse(out, **kw), None
+    except AnalysisError as e:
+        return None, str(e)
+
+
+def ending(out, a=None):
+    """How a run ended, from its log and analysis: 'ran to X ms', 'stopped: ...', or that
+    the log has no end line (the run did not finish, or is still writing)."""
+    import re
+    cost = run_cost(out)
+    if cost["log_error"]:
+        why = re.sub(r"^error: (.*?: )?(the run became unstable at )?", "", cost["log_error"])
+        return "stopped: " + re.split(r" \(|; last good state", why)[0][:100]
+    if cost["end"] is None:
+        return "incomplete: the log has no end line (the run did not finish or is still writing)"
+    if a is not None and a["run"].get("end_ms") is not None:
+        return f"ran to {a['run']['end_ms']:.1f} ms"
+    return f"ran to t = {cost['end']:.1f}"

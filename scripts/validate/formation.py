@@ -1,4 +1,11 @@
-"""Formation (physics.md §11): a 20x20 block becomes a round drop."""
+#!/usr/bin/env python3
+"""Formation (docs/model.md; paper §3): a 20x20 block becomes a round drop.
+
+usage: scripts/validate/formation.py ROOT   (ROOT: out/validate; scripts/validate.sh formation)
+
+Needs numpy, h5py, matplotlib (scripts/prelude.sh makes .venv).
+"""
+import os
 import sys
 
 import matplotlib
@@ -6,14 +13,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from common import figure_path, fluid, load_csv, read_snapshot, snapshots, verdict, write_results
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from common import figure_path, verdict, write_results  # noqa: E402
+from droptools.diagnostics import load_diagnostics  # noqa: E402
+from droptools.snapshots import fluid, read_snapshot, snapshot_paths  # noqa: E402
 
 root = sys.argv[1]
 out = f"{root}/formation"
-d = load_csv(out)
-snaps = snapshots(out)
+d = load_diagnostics(out)
+snaps = snapshot_paths(out)
 first, last = read_snapshot(snaps[0]), read_snapshot(snaps[-1])
-x, rho, _ = fluid(last)
+f = fluid(last)
+x, rho = f["position"], f["density"]
 c = x.mean(axis=0)
 r = np.linalg.norm(x - c, axis=1)
 centre = rho[r < 3.0].mean()
@@ -27,14 +38,16 @@ rows = [
 ]
 fig, axes = plt.subplots(1, 2, figsize=(8, 4))
 for ax, s, label in zip(axes, (first, last), ("t = 0", f"t = {last['time']:.0f}")):
-    p, dens, _ = fluid(s)
+    p, dens = fluid(s)["position"], fluid(s)["density"]
     sc = ax.scatter(p[:, 0], p[:, 1], c=dens, s=8, cmap="viridis", vmin=1.4, vmax=1.85)
     ax.set_aspect("equal")
     ax.set_title(f"formation, {label}")
-fig.colorbar(sc, ax=axes, label="density")
+    ax.set_xlabel("x (reduced)")
+    ax.set_ylabel("y (reduced)")
+fig.colorbar(sc, ax=axes, label="density (reduced)")
 fig.savefig(figure_path("formation.png"), dpi=110)
 write_results(root, "formation", "Drop formation (paper §3)", rows,
-              "`input/formation.toml`: 400 particles, a 20x20 block at spacing 0.8, T 0.4 (thermostat), dt 0.01, 10^4 steps. "
+              f"`input/formation.toml`: {n0} particles, a 20x20 block at spacing 0.8, T 0.4 (thermostat), dt 0.01, {int(d['step'][-1])} steps. "
               "m4 = |sum r^4 e^{4i theta}| / sum r^4 about the centroid (diagnostics.csv, `shape_m4`); the centre density is "
               "the mean over particles within 3 of the centroid in the last snapshot.",
               ["formation.png"])

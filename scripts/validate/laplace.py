@@ -1,4 +1,5 @@
-"""Laplace law (physics.md §11): centre pressure against 1/R for N = 400..3200.
+#!/usr/bin/env python3
+"""Laplace law (docs/model.md; paper §3): centre pressure against 1/R for N = 400..3200.
 
 For each run the snapshots after the damped relaxation (steps >= 250 of the
 run) are averaged. R is the radius of a disk of the drop's area at its
@@ -7,6 +8,11 @@ R/2 of the centroid (two fixed-point passes); p_c is the mean vdW pressure
 (p_s - a rho^2, the snapshot column) within R/2. A straight-line fit
 p_c = p0 + gamma / R gives the surface tension gamma. A second, independent
 static measure: the excess free energy per unit perimeter (free_energy).
+
+usage: scripts/validate/laplace.py ROOT   (ROOT: out/validate; scripts/validate.sh laplace;
+       writes ROOT/laplace/gamma.json, which oscillation, coalescence and accuracy read)
+
+Needs numpy, h5py, matplotlib (scripts/prelude.sh makes .venv).
 """
 import glob
 import json
@@ -19,7 +25,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from common import centre_radius, figure_path, fluid, read_snapshot, snapshots, verdict, write_results
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from common import centre_radius, figure_path, verdict, write_results  # noqa: E402
+from droptools.snapshots import fluid, read_snapshot, snapshot_paths  # noqa: E402
 
 root = sys.argv[1]
 runs = {}
@@ -29,11 +37,12 @@ for out in sorted(glob.glob(f"{root}/laplace/h*-T*-d*")):
     m = re.search(r"h([\d.]+)-T([\d.]+)-d([\d.]+)$", out)
     h, t, dia = (float(g) for g in m.groups())
     samples = []
-    for path in snapshots(out):
-        s = read_snapshot(path)
+    for path in snapshot_paths(out):
+        s = read_snapshot(path, ("kind", "position", "density", "pressure"))
         if s["step"] < 250:
             continue
-        x, rho, p = fluid(s)
+        f = fluid(s)
+        x, rho, p = f["position"], f["density"], f["pressure"]
         r, radius, _ = centre_radius(x, rho)
         inside = r < 0.5 * radius
         samples.append((radius, p[inside].mean(), rho[inside].mean(), len(x)))
@@ -41,7 +50,7 @@ for out in sorted(glob.glob(f"{root}/laplace/h*-T*-d*")):
         a = np.array(samples)
         runs.setdefault((h, t), []).append((a[:, 0].mean(), a[:, 1].mean(), a[:, 1].std(), a[:, 2].mean(), int(a[0, 3])))
 
-A_VDW, B_VDW = 2.0, 0.5  # physics.md §3 (k = m = 1)
+A_VDW, B_VDW = 2.0, 0.5  # docs/model.md, equation of state (k = m = 1)
 
 
 def lucy(r, H):
@@ -55,7 +64,8 @@ def free_energy(out, h, t):
     rho^2 dF/drho with the short density rho and the long one rhoL, kernel
     H = 2h, computed here from the positions). The anti-clumping core's small
     energy is left out."""
-    x, rho, _ = fluid(read_snapshot(snapshots(out)[-1]))
+    f = fluid(read_snapshot(snapshot_paths(out)[-1], ("kind", "position", "density")))
+    x, rho = f["position"], f["density"]
     rho_long = np.zeros(len(x))
     for i in range(0, len(x), 500):
         r = np.linalg.norm(x[i:i + 500, None, :] - x[None, :, :], axis=2)
@@ -65,7 +75,7 @@ def free_energy(out, h, t):
 
 energies = {}
 for out in sorted(glob.glob(f"{root}/laplace/h*-T*-d*")):
-    if os.path.isdir(out) and snapshots(out):
+    if os.path.isdir(out) and snapshot_paths(out):
         h, t, _ = (float(g) for g in re.search(r"h([\d.]+)-T([\d.]+)-d([\d.]+)$", out).groups())
         energies.setdefault((h, t), []).append(free_energy(out, h, t))
 
@@ -108,8 +118,8 @@ for (h, t), pts in sorted(runs.items()):
                              verdict=verdict(abs(gamma_f / gamma - 1) <= 0.2) + f" ({100 * (gamma_f / gamma - 1):+.0f} %)"))
         rows.append(dict(quantity="gamma = slope (h 2.5, T 0.4)", measured=f"{gamma:.3f}", target="paper's fit 5 (no tolerance given)",
                          verdict=verdict(gamma > 0) + (" (positive; differs from 5 by " + f"{100 * (gamma / 5 - 1):+.0f} %)")))
-ax.set_xlabel("1 / R")
-ax.set_ylabel("centre pressure p_c")
+ax.set_xlabel("1 / R (reduced)")
+ax.set_ylabel("centre pressure p_c (reduced)")
 ax.set_xlim(left=0)
 ax.legend(fontsize=7)
 ax.set_title("Laplace law: p_c = p0 + gamma / R")
@@ -125,11 +135,19 @@ for (h, t), v in sorted(table.items()):
     gf = "-" if v["gamma_f"] is None else f"{v['gamma_f']:.3f}"
     fits.append(f"| {h} | {t} | {v['gamma']:.3f} | {v['p0']:.4f} | {v['r2']:.4f} | {gf} |")
 json.dump({f"{h},{t}": v["gamma"] for (h, t), v in table.items()}, open(f"{root}/laplace/gamma.json", "w"), indent=1)
-text = ("`input/validate/laplace.toml`: a disk of N = 392, 812, 1604, 3208 particles (diameters 18.05-51.1 at spacing 0.8), "
+counts = sorted({n for v in table.values() for n in v["n"]})
+text = (f"`input/validate/laplace.toml`: a disk of N = {', '.join(str(n) for n in counts)} particles (diameters 18.05-51.1 at spacing 0.8), "
         "3000 steps of damped relaxation at T, then 1000 isothermal steps; snapshots at 250-1000 averaged. "
         "R = sqrt(N/(pi rho_c)), p_c = mean vdW pressure within R/2. "
         "gamma from F(N): the model's isothermal free energy F = sum [T ln(rho/(1 - b rho)) - a rhoL] of each run's last "
         "snapshot, fitted as F = f N + beta sqrt(N) + c (`free_energy` in `scripts/validate/laplace.py`). "
         "The Laplace gamma(T, h) are the table the `[units]` mapping uses (`SURFACE_TENSION_TABLE`, `src/scene/units.rs`).\n\n"
         "Fits:\n\n" + "\n".join(fits) + "\n\nRuns:\n\n" + "\n".join(lines))
-write_results(root, "laplace", "Laplace law and the surface tension table", rows, text, ["laplace.png"])
+said = []
+for (h, t), v in sorted(table.items()):
+    if v["gamma_f"] is not None:
+        said.append(f"h {h}, T {t}: Laplace gamma {v['gamma']:.3f}, from F(N) {v['gamma_f']:.3f} ({100 * (v['gamma_f'] / v['gamma'] - 1):+.0f} %)")
+    else:
+        said.append(f"h {h}, T {t}: Laplace gamma {v['gamma']:.3f}")
+write_results(root, "laplace", "Laplace law and the surface tension table", rows, text, ["laplace.png"],
+              summary="two static measures of gamma: " + "; ".join(said) if said else "")

@@ -1,4 +1,5 @@
-"""Small-amplitude oscillation (physics.md §11): mode 2 of a 2D drop.
+#!/usr/bin/env python3
+"""Small-amplitude oscillation (docs/model.md): mode 2 of a 2D drop.
 
 q(t) = (<x^2> - <y^2>) / (<x^2> + <y^2>) about the centroid, from snapshots
 every time unit, and q_mean, its mean over the second half of the run (the
@@ -8,6 +9,11 @@ the damping rate the slope of ln |q - q_mean| over the start (the stretched
 drop at rest) and the first two extrema. Targets: 2 pi sqrt(rho R^3 / (6
 gamma)) with the Laplace gamma (10 %), and 4 nu / R^2 (25 %), nu = eta / rho.
 Also: the period at three radii and at a larger stretch.
+
+usage: scripts/validate/oscillation.py ROOT   (ROOT: out/validate; scripts/validate.sh
+       oscillation, after laplace: it reads ROOT/laplace/gamma.json)
+
+Needs numpy, h5py, matplotlib (scripts/prelude.sh makes .venv).
 """
 import json
 import os
@@ -18,7 +24,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from common import centre_radius, figure_path, fluid, read_snapshot, snapshots, verdict, write_results
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from common import centre_radius, figure_path, verdict, write_results  # noqa: E402
+from droptools.snapshots import fluid, read_snapshot, snapshot_paths  # noqa: E402
 
 root = sys.argv[1]
 ETA = 0.5
@@ -27,9 +35,9 @@ ETA = 0.5
 def measure(out):
     """q(t), its kept extrema, R and the centre density of one run."""
     t, q, radius, rho_c = [], [], [], []
-    for path in snapshots(out):
-        s = read_snapshot(path)
-        x, rho, _ = fluid(s)
+    for path in snapshot_paths(out):
+        s = fluid(read_snapshot(path, ("kind", "position", "density")))
+        x, rho = s["position"], s["density"]
         c = x.mean(axis=0)
         dx = x - c
         sx, sy = (dx[:, 0] ** 2).mean(), (dx[:, 1] ** 2).mean()
@@ -106,19 +114,22 @@ if os.path.exists(f"{amp}/diagnostics.csv") and len(kept) >= 3:
     if len(ka) >= 3:
         Pa = 2 * np.diff(ta[ka]).mean()
         P1 = 2 * np.diff(t[kept]).mean()
-        rows.append(dict(quantity="period at stretch 1.3 against stretch 1.1 (R 16.9)", measured=f"{Pa:.1f} against {P1:.1f} ({100 * (Pa / P1 - 1):+.0f} %)",
+        rows.append(dict(quantity=f"period at stretch 1.3 against stretch 1.1 (R {R:.1f})", measured=f"{Pa:.1f} against {P1:.1f} ({100 * (Pa / P1 - 1):+.0f} %)",
                          target="reported (capillary theory: the same at small amplitude)", verdict="reported"))
         series_text += (f"\n\nAt stretch 1.3 (a three times larger first swing) the period is {Pa:.1f} against {P1:.1f} at 1.1, "
                         f"implied gamma {(2 * np.pi / Pa) ** 2 * ra * Ra ** 3 / 6:.2f}.")
 fig, ax = plt.subplots(figsize=(7, 3.5))
 ax.plot(t, q, lw=0.8)
 ax.plot(t[kept], q[kept], "o", ms=4)
-ax.set_xlabel("time")
+ax.set_xlabel("time (reduced)")
 ax.set_ylabel("(<x^2> - <y^2>) / (<x^2> + <y^2>)")
 ax.set_title("Mode-2 oscillation of a stretched drop")
 fig.tight_layout()
 fig.savefig(figure_path("oscillation.png"), dpi=110)
+n_fluid = fluid(read_snapshot(snapshot_paths(f"{root}/oscillation/run")[0], ("kind",))).rows()
+said = (f"mode-2 period {period:.1f} against {period_theory:.1f} from the Laplace gamma {gamma:.2f}: the period implies gamma "
+        f"{implied:.2f}; damping rate {damping:.2e} against 4 nu / R^2 = {damping_theory:.2e}") if len(kept) >= 3 else ""
 write_results(root, "oscillation", "Small-amplitude oscillation (mode 2)", rows,
-              f"`input/validate/oscillation.toml`: 1592 particles relaxed at T 0.4, stretched 10 % along x, shear viscosity eta = {ETA} "
+              f"`input/validate/oscillation.toml`: {n_fluid} particles relaxed at T 0.4, stretched 10 % along x, shear viscosity eta = {ETA} "
               f"(no beta term), 50000 steps of dt 0.01. R = {R:.2f} and centre density {rho:.4f} (mean over the run)." + series_text,
-              ["oscillation.png"])
+              ["oscillation.png"], summary=said)
