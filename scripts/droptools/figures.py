@@ -336,7 +336,8 @@ def fig_psi6(analysis, out_dir, png_path):
     psi = per_particle(s["particles"]["psi6"], kind, np.nan)
     cl = per_particle(s["particles"]["cluster"], kind, -1)
     mm, ll, ms, tl = _units(a)
-    lo, hi = _frame([(x, cl, kind == FLUID)], a)
+    # The whole final state, fragments included: the map is about all of the liquid.
+    lo, hi = _frame([(x, cl, kind == FLUID)], a, reach=10.0)
     span = hi - lo
     pw = 9.0
     fig, ax = plt.subplots(figsize=(pw, max(2.5, pw * span[1] / span[0]) + 1.2))

@@ -89,15 +89,19 @@ for name, dia in levels:
                "the main drop lifts off at " + f"{m['lift_off_ms']:.2f} ms but does not fall back within the run")
         rows.append(dict(quantity=f"rebound apex (the main drop's bottom), D {dia}", measured="-",
                          target=f"{PAPER_APEX_MS} ms +-{100 * TOL:.0f} %", verdict=f"**miss** ({why})"))
-    lifted, second, spread = m["lift_off_ms"] is not None, m["second_max_spread_mm"], m["max_spread_mm"]
-    if lifted:
-        measured = f"the main drop lifts off at {m['lift_off_ms']:.2f} ms"
+    # The paper's drop lifts off whole: the main drop must then hold most of the fluid
+    # (a piece of a broken film that leaves the wall is not the drop's rebound).
+    share = m.get("lift_off_mass_fraction")
+    lifted = m["lift_off_ms"] is not None and share is not None and share >= 0.5
+    second, spread = m["second_max_spread_mm"], m["max_spread_mm"]
+    if m["lift_off_ms"] is not None:
+        measured = f"the main drop ({pct(share)} of the fluid) lifts off at {m['lift_off_ms']:.2f} ms"
         measured += (f"; second spread {second:.2f} mm against {spread:.2f} mm" if second is not None and spread is not None
                      else "; no second spread within the run")
     else:
         measured = "the main drop does not lift off within the run"
     rows.append(dict(quantity=f"lift-off, then a second spread smaller than the first, D {dia}", measured=measured,
-                     target="both", verdict=verdict(lifted and second is not None and spread is not None and second < spread)))
+                     target="both, the main drop holding at least half the fluid at lift-off", verdict=verdict(lifted and second is not None and spread is not None and second < spread)))
     if name == FINEST:
         for kind, fn in (("snapshots", figures.fig_sequence), ("fragments", figures.fig_fragments), ("psi6", figures.fig_psi6)):
             fn(a, out, figure_path(f"impact-{name}-{kind}.png"))
