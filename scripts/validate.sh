@@ -171,3 +171,5 @@ for c in "${cases[@]}"; do
   "case_$c"
 done
 $py scripts/validate/report.py "$root" docs/validation.md
+# The shipped impact's verdict in README.md, input/impact.toml and the user guide.
+if [ -f "$root/impact/d79.2/scene.toml" ]; then $py scripts/validate/verdicts.py "$root"; fi

@@ -207,6 +207,8 @@ def impact_summary(a):
     parts = []
     if m.get("max_spread_time") is not None:
         parts.append(f"maximum spread {_length(a, m['max_spread'])} at {_when(a, m['max_spread_time'])} after first contact")
+    if fr.get("first_time") is not None:
+        parts.append(f"the main drop first loses more than 1 % of the fluid at {_when(a, fr['first_time'])}")
     if m.get("lift_off_time") is None:
         parts.append(f"the main drop does not lift off within the run (which ends {end} after first contact)")
     else:
