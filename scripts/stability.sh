@@ -63,7 +63,9 @@ impact_at() { # NAME D SPEED
     --set "wall.x=[-400.0, 400.0]" --set "domain.min=[-500.0, -20.0]" --set "domain.max=[500.0, 300.0]"
 }
 part_speed() {
-  for start in 19.8:0.2 39.6:0.2 79.2:0.2 158.4:0.8; do
+  # SPEED_SIZES="19.8:0.2 39.6:0.2" limits the scan (D:first speed); the page keeps the
+  # committed rows of the sizes left out, marked as carried over.
+  for start in ${SPEED_SIZES:-19.8:0.2 39.6:0.2 79.2:0.2 158.4:0.8}; do
     local d=${start%%:*} from=${start##*:} last=""
     for v in 0.2 0.4 0.6 0.8 1.0 1.2 1.5 2.0 4.0 8.0; do
       awk -v v="$v" -v f="$from" 'BEGIN { exit !(v >= f) }' || continue

@@ -10,6 +10,7 @@ import glob
 import json
 import os
 import re
+import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
@@ -397,4 +398,60 @@ if os.path.exists(fuzz):
       "under `h5diff`.")
     w("")
 w(open(os.path.join(os.path.dirname(__file__), "fixes.md")).read().rstrip())
-print("\n".join(out))
+
+
+def previous_page():
+    """The committed page (the shell's redirect has already emptied the file itself)."""
+    r = subprocess.run(["git", "show", "HEAD:docs/stability.md"], capture_output=True, text=True,
+                       cwd=os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+    return r.stdout if r.returncode == 0 else ""
+
+
+def sections(text):
+    found = {}
+    for block in re.split(r"\n(?=## )", text):
+        if block.startswith("## "):
+            title, _, body = block.partition("\n")
+            found[title[3:].strip()] = body.strip("\n")
+    return found
+
+
+def carry_over(page, old_page):
+    """Parts this generation did not run (no runs under out/stability) are carried over from
+    the committed page, marked: the energy-mode section, the fuzz section, and the speed rows
+    of drop sizes not rerun (the D 158.4 runs take 15-20 minutes each)."""
+    old = sections(old_page)
+    commit = subprocess.run(["git", "log", "-1", "--format=%h", "--", "docs/stability.md"], capture_output=True,
+                            text=True).stdout.strip() or "the previous commit"
+    note = f"*Carried over from the page at commit {commit}: this generation did not rerun it.*"
+    new = sections(page)
+    text = page
+    for title in old:
+        if title in new or not title.startswith(("Energy mode", "Fuzzing")):
+            continue
+        body = old[title] if old[title].startswith("*Carried over") else note + "\n\n" + old[title]
+        text = text.replace("\n## What was found", f"\n## {title}\n\n{body}\n\n## What was found", 1) \
+            if title.startswith("Energy") else text + f"\n\n## {title}\n\n{body}\n"
+    speed = next((t for t in new if t.startswith("The highest impact speed")), None)
+    if speed and speed in old:
+        have = {line.split("|")[1].strip() for line in new[speed].splitlines() if line.startswith("| ")}
+        rows = [line for line in old[speed].splitlines() if line.startswith("| ") and re.match(r"\| [\d.]+ \|", line)
+                and line.split("|")[1].strip() not in have]
+        by_table = {}
+        for line in rows:
+            by_table.setdefault(len(line.split("|")), []).append(
+                line if "carried over" in line else line.rstrip().rstrip("|").rstrip() + " (carried over) |")
+        body = new[speed]
+        for width, extra in by_table.items():
+            lines = body.splitlines()
+            last = max((k for k, l in enumerate(lines) if l.startswith("| ") and len(l.split("|")) == width), default=None)
+            if last is not None:
+                lines[last + 1:last + 1] = extra
+            body = "\n".join(lines)
+        if rows:
+            body += f"\n\nRows marked (carried over) are from the page at commit {commit}: this generation did not rerun those sizes."
+        text = text.replace(new[speed], body, 1)
+    return text
+
+
+print(carry_over("\n".join(out), previous_page()))
