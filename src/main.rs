@@ -85,7 +85,8 @@ fn real_main(domain: &Domain, raw: &[String]) -> i32 {
     }
     if raw.iter().any(|a| a == "--version") {
         if domain.is_root() {
-            println!("dropmpi {}", env!("CARGO_PKG_VERSION"));
+            use dropmpi::io::provenance::{COMMIT, VERSION};
+            println!("dropmpi {VERSION} (commit {COMMIT})");
         }
         return 0;
     }

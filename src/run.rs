@@ -9,6 +9,7 @@ use crate::domain::Domain;
 use crate::integrate;
 use crate::io::checkpoint;
 use crate::io::csv::CsvWriter;
+use crate::io::provenance;
 use crate::io::snapshot::{self, SnapshotMeta};
 use crate::io::xdmf;
 use crate::kernel::Lucy;
@@ -1289,6 +1290,8 @@ fn run_dimension<const D: usize>(
                 let path = output_dir.join("scene.toml");
                 std::fs::write(&path, format!("{header}{resolved}")).map_err(|e| format!("{}: {e}", path.display()))
             })
+            // What made this output (a restart rewrites it): src/io/provenance.rs.
+            .and_then(|()| provenance::write(output_dir, domain.size as u64))
     } else {
         Ok(())
     };
@@ -1298,6 +1301,9 @@ fn run_dimension<const D: usize>(
         step: sim.step,
         length_unit_m: setup.units.map(|u| u.length),
         time_unit_s: setup.units.map(|u| u.time),
+        mass: scene.material.mass,
+        h: scene.material.h,
+        h_long: scene.material.h_long(),
     };
     // The XDMF time series (rank 0 writes it; a restart continues it).
     let series = std::cell::RefCell::new(match &restart {

@@ -3,38 +3,96 @@
 //! order (row k is particle k), so files from any rank count compare with
 //! plain `h5diff`. Written to `<name>.tmp` and renamed, so a crash never
 //! leaves a half-written snapshot under the final name. Every dataset
-//! carries a rank-count independent `checksum` (`checksum.rs`).
+//! carries a rank-count independent `checksum` (`checksum.rs`) and a `unit`
+//! text; the root the material (`mass`, `h`, `H`) and the crate `version`.
 
 use super::checksum::{self, Bits};
+use super::provenance::VERSION;
 use super::text;
 use crate::domain::slabs::{id_block, id_block_owner};
 use crate::domain::Domain;
-use crate::particles::Particles;
+use crate::particles::{Kind, Particles};
 use crate::physics::Physics;
 use ndarray::{s, Array2};
 use std::path::Path;
 
-/// Format tag stored in every snapshot (since datasets carry checksums).
-pub const FORMAT: &str = "dropmpi snapshot 1";
+/// Format tag stored in every snapshot: 2 since the root carries the
+/// material (`mass`, `h`, `H`) and the `version`, and every dataset a
+/// `unit` text.
+pub const FORMAT: &str = "dropmpi snapshot 2";
+/// The first format with checksums (no material, version or units): still verified.
+pub const FORMAT_1: &str = "dropmpi snapshot 1";
 
 /// The checksum of a snapshot's root attributes (step, time, dimension,
-/// units and the unit scales): `attributes_checksum`.
+/// units, the unit scales and, from format 2 on, `mass`, `h`, `H` and
+/// `version`): `attributes_checksum`.
 pub(crate) fn attributes_checksum(
     step: u64,
     time: f64,
     dimension: u64,
     units: &str,
     scales: Option<(f64, f64)>,
+    material: Option<([f64; 3], &str)>,
 ) -> u64 {
     let mut words = vec![step, time.to_bits(), dimension];
     if let Some((l, t)) = scales {
         words.extend([l.to_bits(), t.to_bits()]);
     }
     words.extend(units.bytes().map(u64::from));
+    if let Some((values, version)) = material {
+        words.extend(values.iter().map(|v| v.to_bits()));
+        words.extend(version.bytes().map(u64::from));
+    }
     checksum::partial(&words, 0)
 }
 
-/// Attributes stored at the file root.
+/// The names of the root attributes `mass`, `h` and `H`, in checksum order.
+pub(crate) const MATERIAL_ATTRIBUTES: [&str; 3] = ["mass", "h", "H"];
+
+/// The datasets of `/particles`, in the order they are written.
+pub const DATASETS: [&str; 9] = [
+    "id",
+    "kind",
+    "origin",
+    "position",
+    "velocity",
+    "density",
+    "pressure",
+    "temperature",
+    "internal_energy",
+];
+
+/// The `unit` text of dataset `particles/NAME`; with `[units]` (metres and
+/// seconds per reduced length and time) the SI value of one reduced unit
+/// where length and time fix it.
+pub fn unit_text(name: &str, scales: Option<(f64, f64)>) -> String {
+    let kinds = format!(
+        "none; {} fluid, {} wall, {} excluded",
+        Kind::Fluid as u8,
+        Kind::Wall as u8,
+        Kind::Excluded as u8
+    );
+    let (base, si) = match name {
+        "position" => ("reduced length", scales.map(|(l, _)| format!("{l:e} m"))),
+        "velocity" => ("reduced velocity", scales.map(|(l, t)| format!("{:e} m/s", l / t))),
+        "internal_energy" => (
+            "reduced energy per mass",
+            scales.map(|(l, t)| format!("{:e} J/kg", (l / t) * (l / t))),
+        ),
+        "density" => ("reduced density", None),
+        "pressure" => ("reduced pressure", None),
+        "temperature" => ("reduced temperature", None),
+        "kind" => (kinds.as_str(), None),
+        _ => ("none", None),
+    };
+    match si {
+        Some(si) => format!("{base}; 1 = {si}"),
+        None => base.to_string(),
+    }
+}
+
+/// Attributes stored at the file root. Nothing here may depend on the rank
+/// count or the date: snapshots of any rank count are identical.
 #[derive(Clone, Debug)]
 pub struct SnapshotMeta {
     pub time: f64,
@@ -42,6 +100,12 @@ pub struct SnapshotMeta {
     /// Metres and seconds per reduced unit, when the scene has `[units]`.
     pub length_unit_m: Option<f64>,
     pub time_unit_s: Option<f64>,
+    /// The particle mass (uniform: `material.mass`).
+    pub mass: f64,
+    /// The short and long smoothing lengths h and H (`material.h_long`,
+    /// default 2h; stored even when no long kernel is used).
+    pub h: f64,
+    pub h_long: f64,
 }
 
 /// Create an HDF5 file (collectively under MPI) in the file format of HDF5
@@ -234,25 +298,40 @@ fn write_file<const D: usize>(
         _ => "reduced".to_string(),
     };
     text::write(&file, "units", &units_text)?;
+    let material = [meta.mass, meta.h, meta.h_long];
+    for (name, value) in MATERIAL_ATTRIBUTES.iter().zip(material) {
+        attr_f64(name, value)?;
+    }
+    text::write(&file, "version", VERSION)?;
     let units = meta.length_unit_m.zip(meta.time_unit_s);
     file.new_attr::<u64>()
         .create("attributes_checksum")?
-        .write_scalar(&attributes_checksum(meta.step, meta.time, D as u64, &units_text, units))?;
+        .write_scalar(&attributes_checksum(
+            meta.step,
+            meta.time,
+            D as u64,
+            &units_text,
+            units,
+            Some((material, VERSION)),
+        ))?;
 
     let group = file.create_group("particles")?;
     let (offset, n_total) = (rows.offset, rows.n_total);
-    write_column(domain, &group, "id", n_total, offset, &rows.ids(), 1)?;
-    let kind: Vec<u8> = rows.columns(0, 1).iter().map(|&k| k as u8).collect();
-    write_column(domain, &group, "kind", n_total, offset, &kind, 1)?;
-    let origin: Vec<i32> = rows.columns(1, 1).iter().map(|&o| o as i32).collect();
-    write_column(domain, &group, "origin", n_total, offset, &origin, 1)?;
-    write_column(domain, &group, "position", n_total, offset, &rows.columns(2, D), D)?;
-    write_column(domain, &group, "velocity", n_total, offset, &rows.columns(2 + D, D), D)?;
-    for (k, name) in ["density", "pressure", "temperature", "internal_energy"]
-        .iter()
-        .enumerate()
-    {
-        write_column(
+    let mut datasets = vec![
+        write_column(domain, &group, "id", n_total, offset, &rows.ids(), 1)?,
+        {
+            let kind: Vec<u8> = rows.columns(0, 1).iter().map(|&k| k as u8).collect();
+            write_column(domain, &group, "kind", n_total, offset, &kind, 1)?
+        },
+        {
+            let origin: Vec<i32> = rows.columns(1, 1).iter().map(|&o| o as i32).collect();
+            write_column(domain, &group, "origin", n_total, offset, &origin, 1)?
+        },
+        write_column(domain, &group, "position", n_total, offset, &rows.columns(2, D), D)?,
+        write_column(domain, &group, "velocity", n_total, offset, &rows.columns(2 + D, D), D)?,
+    ];
+    for (k, name) in DATASETS[5..].iter().enumerate() {
+        datasets.push(write_column(
             domain,
             &group,
             name,
@@ -260,7 +339,10 @@ fn write_file<const D: usize>(
             offset,
             &rows.columns(2 + 2 * D + k, 1),
             1,
-        )?;
+        )?);
+    }
+    for (ds, name) in datasets.iter().zip(DATASETS) {
+        text::write(ds, "unit", &unit_text(name, units))?;
     }
     Ok(())
 }
@@ -268,7 +350,8 @@ fn write_file<const D: usize>(
 /// Create dataset `name` of `n_total` rows and `width` columns (1: a plain
 /// column) in `group`, write this rank's rows from `offset`, and attach the
 /// dataset's checksum (`checksum.rs`: this rank's partial sum, summed over
-/// the ranks, so every rank writes the same value). Collective.
+/// the ranks, so every rank writes the same value). Collective. Returns
+/// the dataset, for further attributes.
 pub(crate) fn write_column<T: hdf5::H5Type + Bits>(
     domain: &Domain,
     group: &hdf5::Group,
@@ -277,7 +360,7 @@ pub(crate) fn write_column<T: hdf5::H5Type + Bits>(
     offset: usize,
     data: &[T],
     width: usize,
-) -> hdf5::Result<()> {
+) -> hdf5::Result<hdf5::Dataset> {
     let ds = if width == 1 {
         group.new_dataset::<T>().shape([n_total]).create(name)?
     } else {
@@ -285,7 +368,8 @@ pub(crate) fn write_column<T: hdf5::H5Type + Bits>(
     };
     write_rows(&ds, offset, data, width, domain.communicator().is_some())?;
     let sum = domain.global_sum_u64(checksum::partial(data, (offset * width) as u64));
-    ds.new_attr::<u64>().create(checksum::ATTRIBUTE)?.write_scalar(&sum)
+    ds.new_attr::<u64>().create(checksum::ATTRIBUTE)?.write_scalar(&sum)?;
+    Ok(ds)
 }
 
 /// Write this rank's rows `offset..offset + data.len() / width` of a dataset

@@ -1,7 +1,8 @@
 //! `dropmpi verify FILE...`: is a snapshot or a checkpoint whole? Opens it,
-//! checks its format tag (and a checkpoint's `complete` mark), that every
-//! dataset is there with the shape the others imply, and every checksum
-//! (`checksum.rs`). The dataset readers here also serve `--restart`.
+//! checks its format tag (a snapshot's 2, or 1: before the material, the
+//! version and the `unit` texts) and a checkpoint's `complete` mark, that
+//! every dataset is there with the shape the others imply, and every
+//! checksum (`checksum.rs`). The dataset readers here also serve `--restart`.
 
 use super::checksum::{self, Bits};
 use super::text;
@@ -118,11 +119,13 @@ pub fn verify_file(path: &Path) -> Result<String, String> {
         };
         return Ok(format!("checkpoint, {n} particles, step {step}"));
     }
-    if format != snapshot::FORMAT {
+    let current = format == snapshot::FORMAT;
+    if !current && format != snapshot::FORMAT_1 {
         return Err(format!(
-            "{here}: format {} is neither '{}' nor a dropmpi checkpoint",
+            "{here}: format {} is neither '{}' (or '{}') nor a dropmpi checkpoint",
             quoted(&format),
-            snapshot::FORMAT
+            snapshot::FORMAT,
+            snapshot::FORMAT_1
         ));
     }
     let file = open(path)?;
@@ -142,10 +145,29 @@ pub fn verify_file(path: &Path) -> Result<String, String> {
         (false, false) => None,
         _ => Some((f64_attr("length_unit_m")?, f64_attr("time_unit_s")?)),
     };
+    // Format 2: the material and the version (format 1 has neither).
+    let material = if current {
+        let mut values = [0.0; 3];
+        for (v, name) in values.iter_mut().zip(snapshot::MATERIAL_ATTRIBUTES) {
+            *v = f64_attr(name)?;
+        }
+        Some((values, text_attr(&file, path, "version")?))
+    } else {
+        None
+    };
     let stored = u64_attr(&file, path, "attributes_checksum")?;
-    if stored != snapshot::attributes_checksum(step, time, dimension, &units, scales) {
+    let computed = snapshot::attributes_checksum(
+        step,
+        time,
+        dimension,
+        &units,
+        scales,
+        material.as_ref().map(|(v, version)| (*v, version.as_str())),
+    );
+    if stored != computed {
         return Err(format!(
-            "{here}: the root attributes (step, time, dimension, units) do not match their checksum 'attributes_checksum': the file is damaged"
+            "{here}: the root attributes (step, time, dimension, units{}) do not match their checksum 'attributes_checksum': the file is damaged",
+            if current { ", mass, h, H, version" } else { "" }
         ));
     }
     let d = dimension as usize;
@@ -174,6 +196,14 @@ pub fn verify_file(path: &Path) -> Result<String, String> {
                 "{here}: dataset particles/{name} has {} rows, the ids {n}",
                 len / per
             ));
+        }
+    }
+    if current {
+        for name in snapshot::DATASETS {
+            let ds = file
+                .dataset(&format!("particles/{name}"))
+                .map_err(|e| format!("{here}: dataset particles/{name}: {e}"))?;
+            text::read(&ds, path, "unit").map_err(|e| format!("{e} (dataset particles/{name})"))?;
         }
     }
     Ok(format!("snapshot, {n} particles, step {step}"))
