@@ -1,6 +1,6 @@
 //! The git commit the binary is built from, as the environment variable
 //! `DROPMPI_COMMIT` (`src/io/provenance.rs`): `git rev-parse HEAD`, with
-//! `-dirty` when `git status --porcelain` lists changes, or "unknown" when
+//! `-dirty` when `git status --porcelain --untracked-files=no` lists changes to tracked files, or "unknown" when
 //! git or `.git` is missing (a tarball build). The script reruns when HEAD,
 //! the branch it points to, the packed refs or the index move, and when the
 //! sources change: the commit stays fresh without a rerun on every build.
@@ -52,7 +52,7 @@ fn main() {
                     }
                 }
             }
-            match git(dir, &["status", "--porcelain"]) {
+            match git(dir, &["status", "--porcelain", "--untracked-files=no"]) {
                 Some(s) if s.is_empty() => c,
                 Some(_) => format!("{c}-dirty"),
                 None => c,
