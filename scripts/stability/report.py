@@ -434,17 +434,21 @@ def carry_over(page, old_page):
             if title.startswith("Energy") else text + f"\n\n## {title}\n\n{body}\n"
     speed = next((t for t in new if t.startswith("The highest impact speed")), None)
     if speed and speed in old:
-        have = {line.split("|")[1].strip() for line in new[speed].splitlines() if line.startswith("| ")}
+        have = {line.split("|")[1].replace("(carried over)", "").strip() for line in new[speed].splitlines()
+                if line.startswith("| ")}
         rows = [line for line in old[speed].splitlines() if line.startswith("| ") and re.match(r"\| [\d.]+ \|", line)
-                and line.split("|")[1].strip() not in have]
+                and line.split("|")[1].replace("(carried over)", "").strip() not in have]
         by_table = {}
         for line in rows:
-            by_table.setdefault(len(line.split("|")), []).append(
-                line if "carried over" in line else line.rstrip().rstrip("|").rstrip() + " (carried over) |")
+            cells = line.split("|")
+            if "carried over" not in line:
+                cells[1] = f" {cells[1].strip()} (carried over) "
+            by_table.setdefault(len(cells), []).append("|".join(cells))
         body = new[speed]
         for width, extra in by_table.items():
             lines = body.splitlines()
-            last = max((k for k, l in enumerate(lines) if l.startswith("| ") and len(l.split("|")) == width), default=None)
+            # After the table's last row (its separator when it has no row yet).
+            last = max((k for k, l in enumerate(lines) if l.startswith("|") and len(l.split("|")) == width), default=None)
             if last is not None:
                 lines[last + 1:last + 1] = extra
             body = "\n".join(lines)
