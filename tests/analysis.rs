@@ -94,6 +94,9 @@ fn write_run(dir: &Path, scene_name: &str, frames: &[Frame], units: Option<(f64,
             step: step as u64,
             length_unit_m: units.map(|u| u.0),
             time_unit_s: units.map(|u| u.1),
+            mass: scene.material.mass,
+            h: scene.material.h,
+            h_long: scene.material.h_long(),
         };
         let path = dir.join(format!("snapshots/snap_{step:08}.h5"));
         write_snapshot(&domain, &path, &p, &physics, &meta).unwrap();
