@@ -20,6 +20,17 @@ use std::path::Path;
 
 type V2 = SVector<f64, 2>;
 
+/// The tests here run one at a time: a test that starts a process (the
+/// command-line one) while another thread has a snapshot open for writing
+/// hands that file's descriptor, and with it HDF5's lock on the file, to the
+/// child, and the writer's own read-back then fails with "unable to lock
+/// file" until the child exits.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// Liquid density at T 0.4 and the hexagonal spacing that has it (m = 1).
 const RHO: f64 = 1.775;
 
@@ -109,6 +120,7 @@ fn analyse(dir: &Path) -> RunAnalysis {
 
 #[test]
 fn two_separated_drops_are_two_clusters() {
+    let _serial = one_at_a_time();
     let dir = common::scratch("analysis", "two");
     let mut fluid = disk(V2::new(-20.0, 0.0), 8.0);
     let small = disk(V2::new(20.0, 0.0), 5.0);
@@ -156,6 +168,7 @@ fn cap(theta_deg: f64, radius: f64, y0: f64) -> Vec<V2> {
 
 #[test]
 fn a_cap_on_the_wall_has_its_angle() {
+    let _serial = one_at_a_time();
     for theta in [60.0, 100.0, 140.0] {
         let dir = common::scratch("analysis", &format!("cap{theta}"));
         // The contact line just inside the wall's core range (1.0).
@@ -195,7 +208,38 @@ fn a_cap_on_the_wall_has_its_angle() {
 }
 
 #[test]
+fn a_spherical_cap_has_its_angle_in_3d() {
+    let _serial = one_at_a_time();
+    use dropmpi::analysis::contact_angle::contact_angle;
+    // A simple cubic lattice (spacing 0.8) cut to a spherical cap of radius 12.
+    for theta in [70.0f64, 120.0] {
+        let (r, s) = (12.0, 0.8);
+        let centre = SVector::<f64, 3>::new(0.0, -r * theta.to_radians().cos(), 0.0);
+        let n = (2.0 * r / s).ceil() as i64 + 1;
+        let mut points = Vec::new();
+        for i in -n..=n {
+            for j in 0..=2 * n {
+                for k in -n..=n {
+                    let x = SVector::<f64, 3>::new(i as f64 * s, j as f64 * s, k as f64 * s);
+                    if (x - centre).norm() <= r {
+                        points.push(x);
+                    }
+                }
+            }
+        }
+        let fit = contact_angle(&points).expect("a fit");
+        assert!(
+            (fit.angle_deg - theta).abs() < 3.0,
+            "cap at {theta} deg measured {:.2}",
+            fit.angle_deg
+        );
+        assert!((fit.radius - r).abs() < 1.0, "radius {}", fit.radius);
+    }
+}
+
+#[test]
 fn hexagonal_order_tells_a_crystal_from_a_random_arrangement() {
+    let _serial = one_at_a_time();
     let dir = common::scratch("analysis", "hex");
     write_run(
         &dir,
@@ -239,6 +283,7 @@ fn drop_at(bottom: f64, stretch: f64) -> Vec<V2> {
 
 #[test]
 fn a_drop_that_leaves_the_wall_at_a_known_time() {
+    let _serial = one_at_a_time();
     // Bottom heights (range 1.0): above, touching x3 (widest at t = 2),
     // lifting (crossing 1.0 half-way between t = 3 and 4), apex at t = 5,
     // falling, touching again two thirds of the way from t = 6 to 7.
@@ -280,6 +325,7 @@ fn a_drop_that_leaves_the_wall_at_a_known_time() {
 
 #[test]
 fn the_thinnest_film_is_the_neck_between_the_rims() {
+    let _serial = one_at_a_time();
     // A film 6 thick on the wall between two round rims of radius 8, with a
     // neck 2 thick, lifted 3 above the wall, between the film and the left rim.
     let rim = |x: &V2, cx: f64| (x - V2::new(cx, 9.0)).norm() <= 8.0;
@@ -299,6 +345,7 @@ fn the_thinnest_film_is_the_neck_between_the_rims() {
 
 #[test]
 fn events_of_a_series() {
+    let _serial = one_at_a_time();
     let s = |t: f64, bottom: f64, spread: f64| Sample {
         time: t,
         bottom,
@@ -327,6 +374,7 @@ fn events_of_a_series() {
 
 #[test]
 fn behind_the_wall_is_the_wall_the_solver_builds() {
+    let _serial = one_at_a_time();
     let (_, scene) = scene("impact.toml");
     let w = scene.wall.as_ref().unwrap();
     let bottom_row = wall_particles::<2>(w)
@@ -353,6 +401,7 @@ fn behind_the_wall_is_the_wall_the_solver_builds() {
 
 #[test]
 fn the_command_line_reports_json_and_refuses_a_non_run() {
+    let _serial = one_at_a_time();
     let dir = common::scratch("analysis", "cli");
     write_run(
         &dir,
