@@ -53,6 +53,11 @@ out = ["# Validation", "",
        "that script (runs with `mpirun -n 2`, analysis in `scripts/validate/` and `dropmpi analyse`). Targets are the "
        "paper's (Bai et al. 2015) and docs/model.md's. "
        "A case not rerun by this generation is carried over from the previous page and marked so.", ""]
+# The study's run time: the wall-clock of every job behind this page (each run's cost.json).
+import glob  # noqa: E402
+seconds = sum(json.load(open(p)).get("seconds", 0.0) for p in glob.glob(os.path.join(root, "**", "*.cost.json"), recursive=True))
+out[2] += (f" The runs behind the cases rerun took {seconds / 3600:.1f} hours of wall-clock on 2 cores (a shared "
+           "machine; the sum of the jobs' times, start-up and relaxation included).")
 summary = ["| case | quantity | measured | target | verdict |", "|---|---|---|---|---|"]
 bodies = []
 carried = []
