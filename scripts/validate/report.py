@@ -7,6 +7,7 @@ usage: scripts/validate/report.py ROOT PAGE   (scripts/validate.sh: ROOT out/val
 Needs only the Python standard library (and git for the commit).
 """
 import datetime
+import glob
 import json
 import os
 import re
@@ -54,7 +55,6 @@ out = ["# Validation", "",
        "paper's (Bai et al. 2015) and docs/model.md's. "
        "A case not rerun by this generation is carried over from the previous page and marked so.", ""]
 # The study's run time: the wall-clock of every job behind this page (each run's cost.json).
-import glob  # noqa: E402
 seconds = sum(json.load(open(p)).get("seconds", 0.0) for p in glob.glob(os.path.join(root, "**", "*.cost.json"), recursive=True))
 out[2] += (f" The runs behind the cases rerun took {seconds / 3600:.1f} hours of wall-clock on 2 cores (a shared "
            "machine; the sum of the jobs' times, start-up and relaxation included).")
