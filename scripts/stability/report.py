@@ -299,9 +299,14 @@ if bounds:
     m = re.search(r"CONTACT_SPEED_LIMITS: \[\(f64, f64\); \d+\] = \[(.*?)\];", src, re.S)
     table = [tuple(map(float, t)) for t in re.findall(r"\(([\d.]+), ([\d.]+)\)", m.group(1))] if m else []
     measured = [(d, round(ul, 4)) for d, ul, _, _, _ in bounds]
-    same = table == measured
+    # Sizes this generation did not rerun are compared with nothing (their rows are carried over).
+    rerun = {d for d, _ in measured}
+    compared = [t for t in table if t[0] in rerun]
+    same = compared == measured
+    unrun = [d for d, _ in table if d not in rerun]
     w(f"  `CONTACT_SPEED_LIMITS` in `src/run.rs` {'matches' if same else '**does not match**'} these runs"
-      + ("." if same else f": {table} against {measured}."))
+      + ("" if same else f": {compared} against {measured}")
+      + (f" (not rerun here: D {', '.join(f'{d:g}' for d in unrun)})." if unrun else "."))
 sp = []
 for path in glob.glob(os.path.join(root, "spinodal", "s*.json")):
     r = json.load(open(path))
@@ -426,9 +431,17 @@ def carry_over(page, old_page):
     note = f"*Carried over from the page at commit {commit}: this generation did not rerun it.*"
     new = sections(page)
     text = page
+    def empty(body):
+        """A section whose tables have no row: its part was not run."""
+        rows = [l for l in body.splitlines() if l.startswith("|") and not l.startswith("|---")]
+        return len(rows) <= 1
     for title in old:
-        if title in new or not title.startswith(("Energy mode", "Fuzzing")):
+        if not title.startswith(("Energy mode", "Fuzzing")):
             continue
+        if title in new and not empty(new[title]):
+            continue
+        if title in new:
+            text = text.replace(f"\n## {title}\n\n{new[title]}\n", "\n", 1)
         body = old[title] if old[title].startswith("*Carried over") else note + "\n\n" + old[title]
         text = text.replace("\n## What was found", f"\n## {title}\n\n{body}\n\n## What was found", 1) \
             if title.startswith("Energy") else text + f"\n\n## {title}\n\n{body}\n"
