@@ -432,9 +432,9 @@ def carry_over(page, old_page):
     new = sections(page)
     text = page
     def empty(body):
-        """A section whose tables have no row: its part was not run."""
-        rows = [l for l in body.splitlines() if l.startswith("|") and not l.startswith("|---")]
-        return len(rows) <= 1
+        """A section with a table but no row in it: its part was not run."""
+        rows = [line for line in body.splitlines() if line.startswith("|") and not line.startswith("|---")]
+        return len(rows) == 1
     for title in old:
         if not title.startswith(("Energy mode", "Fuzzing")):
             continue
@@ -449,7 +449,8 @@ def carry_over(page, old_page):
     if speed and speed in old:
         have = {line.split("|")[1].replace("(carried over)", "").strip() for line in new[speed].splitlines()
                 if line.startswith("| ")}
-        rows = [line for line in old[speed].splitlines() if line.startswith("| ") and re.match(r"\| [\d.]+ \|", line)
+        rows = [line for line in old[speed].splitlines()
+                if line.startswith("| ") and re.match(r"\| [\d.]+ (\(carried over\) )?\|", line)
                 and line.split("|")[1].replace("(carried over)", "").strip() not in have]
         by_table = {}
         for line in rows:
@@ -466,7 +467,9 @@ def carry_over(page, old_page):
                 lines[last + 1:last + 1] = extra
             body = "\n".join(lines)
         if rows:
-            body += f"\n\nRows marked (carried over) are from the page at commit {commit}: this generation did not rerun those sizes."
+            kept = re.search(r"Rows marked \(carried over\) are from the page at commit (\w+)", old[speed])
+            body += (f"\n\nRows marked (carried over) are from the page at commit {kept.group(1) if kept else commit}: "
+                     "this generation did not rerun those sizes.")
         text = text.replace(new[speed], body, 1)
     return text
 
