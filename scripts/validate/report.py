@@ -60,11 +60,21 @@ out[2] += (f" The runs behind the cases rerun took {seconds / 3600:.1f} hours of
            "machine; the sum of the jobs' times, start-up and relaxation included).")
 summary = ["| case | quantity | measured | target | verdict |", "|---|---|---|---|---|"]
 bodies = []
-carried = []
+carried, withdrawn = [], []
+# Cases whose verdicts are events, fragments or angles: `dropmpi analyse`'s since issue 11.
+ANALYSED = {"impact", "sessile", "walls", "sweeps", "accuracy"}
 for case in order:
     path = os.path.join(root, case, "results.json")
     if not os.path.exists(path):
         title = next((t for t in old_sections if t.startswith(TITLES[case])), None)
+        if title is not None and case in ANALYSED and "dropmpi analyse" not in old_sections[title]:
+            # Its numbers came from the whole-fluid criteria `dropmpi analyse` replaced: withdrawn.
+            withdrawn.append(case)
+            bodies += [f"## {title}", "", f"*Not rerun by this generation. The page at commit {old_commit} had this "
+                       "case from the earlier whole-fluid criteria (all attached particles, fragments included), "
+                       "which `dropmpi analyse` replaced; those numbers are withdrawn. `scripts/validate.sh "
+                       f"{case}` measures it again.*", ""]
+            continue
         if title is not None:
             body = old_sections[title]
             kept = re.match(r"\*Carried over from the page generated at commit (\w+)", body)
@@ -102,6 +112,8 @@ discussion += ["",
                "density (docs/model.md, relaxation and placement). Impact events, fragments and the contact angle are "
                "`dropmpi analyse`'s (docs/analysis.md): the main drop is the largest cluster, its events are timed from "
                "its first contact, to the precision of the snapshot interval.", ""]
+if withdrawn:
+    discussion += [f"Not rerun, and withdrawn from the earlier page (whole-fluid criteria): {', '.join(withdrawn)}.", ""]
 if carried:
     discussion += [f"Carried over from earlier pages (not rerun by this generation): {', '.join(carried)}.", ""]
 discussion = "\n".join(discussion)
