@@ -37,7 +37,11 @@ def previous(page):
     for block in re.split(r"\n(?=## )", text):
         if block.startswith("## "):
             title, _, body = block.partition("\n")
-            sections[title[3:].strip()] = body.strip("\n")
+            body = body.strip("\n")
+            # A withdrawn case is withdrawn, not carried over (an earlier slip marked it both).
+            if body.startswith("*Carried over") and "\n\n*Not rerun by this generation" in body:
+                body = body.split("\n\n", 1)[1]
+            sections[title[3:].strip()] = body
     rows = {}
     for line in sections.get("Summary", "").splitlines():
         cells = line.split("|")
@@ -67,9 +71,13 @@ for case in order:
     path = os.path.join(root, case, "results.json")
     if not os.path.exists(path):
         title = next((t for t in old_sections if t.startswith(TITLES[case])), None)
-        if title is not None and case in ANALYSED and "dropmpi analyse" not in old_sections[title]:
+        if title is not None and case in ANALYSED and ("dropmpi analyse" not in old_sections[title]
+                                                       or old_sections[title].startswith("*Not rerun")):
             # Its numbers came from the whole-fluid criteria `dropmpi analyse` replaced: withdrawn.
             withdrawn.append(case)
+            if old_sections[title].startswith("*Not rerun"):
+                bodies += [f"## {title}", "", old_sections[title], ""]
+                continue
             bodies += [f"## {title}", "", f"*Not rerun by this generation. The page at commit {old_commit} had this "
                        "case from the earlier whole-fluid criteria (all attached particles, fragments included), "
                        "which `dropmpi analyse` replaced; those numbers are withdrawn. `scripts/validate.sh "
