@@ -95,6 +95,14 @@ def _box(x, keep):
     return x[keep, :2].min(axis=0), x[keep, :2].max(axis=0)
 
 
+def _save(fig, png_path, dpi):
+    """Lay out, write and close a figure; its path."""
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=dpi)
+    plt.close(fig)
+    return png_path
+
+
 def _frame(panels, a, pad=0.06, reach=0.4):
     """The view box (reduced) over all panels: the main drop (cluster 0) everywhere, the
     fragments (clusters > 0) only within `reach` times the main drop's largest extent of
@@ -282,10 +290,7 @@ def fig_spread_apex_runs(runs, png_path, title=None):
           plt.Line2D([], [], color="k", ls="", marker="v", mfc="none", label="our apex (centre of mass)")]
     ax_h.legend(handles=hk, fontsize=7, loc="upper left")
     ax_s.set_title(title or "The main drop's spread and height (paper Fig. 13)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(png_path, dpi=110)
-    plt.close(fig)
-    return png_path
+    return _save(fig, png_path, 110)
 
 
 def fig_spread_apex(analysis, out_dir, png_path):
@@ -318,10 +323,7 @@ def fig_fragments(analysis, out_dir, png_path):
         a1.plot([], [], color="k", lw=0.6, ls=":", label=f"main drop first below 99 % ({fr['first_time'] * ms:.2f} {tl})")
     a1.legend(fontsize=8)
     a1.set_title(f"{a['run']['dir']}: fragments (at most {fr['max_count']}, {fr['count']} at the end)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(png_path, dpi=110)
-    plt.close(fig)
-    return png_path
+    return _save(fig, png_path, 110)
 
 
 # ---- d. hexagonal order ----
@@ -359,10 +361,7 @@ def fig_psi6(analysis, out_dir, png_path):
     med = (s.get("main") or {}).get("psi6_median")
     what = f"median |psi6| of the main drop's bulk {med:.2f}" if med is not None else "|psi6| not computed (3D)"
     ax.set_title(f"{a['run']['dir']}: hexagonal order in the last snapshot (t = {s['time'] * ms:.2f} {tl})\n{what}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(png_path, dpi=100)
-    plt.close(fig)
-    return png_path
+    return _save(fig, png_path, 100)
 
 
 def all_figures(analysis, out_dir, prefix):
