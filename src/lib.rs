@@ -18,4 +18,5 @@ pub mod particles;
 pub mod physics;
 pub mod run;
 pub mod scene;
+pub mod setup;
 pub mod signals;

@@ -135,7 +135,7 @@ fn real_main(domain: &Domain, raw: &[String]) -> i32 {
         }
     };
     if args.check {
-        return match run::check_initial_state(&setup) {
+        return match dropmpi::setup::check_initial_state(&setup) {
             Ok(summary) => {
                 if domain.is_root() {
                     println!("{}: ok: {summary}", args.scene);

@@ -97,6 +97,31 @@ pub struct DerivedFields {
     pub heat_flux: bool,
 }
 
+/// A derived field that a pass writes for owned particles and that
+/// neighbours read for ghosts: what the halo exchange can copy. Each pass
+/// declares the fields it produces (`Physics::fields_after_density`,
+/// `fields_after_heat_flux`); `domain/` sends them without knowing what
+/// they mean.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Field {
+    Density,
+    Temperature,
+    PressureOverRho2,
+    StressOverRho2,
+    HeatFluxOverRho2,
+}
+
+impl Field {
+    /// Values per particle in dimension `d`.
+    pub fn width(self, d: usize) -> usize {
+        match self {
+            Field::Density | Field::Temperature | Field::PressureOverRho2 => 1,
+            Field::StressOverRho2 => d * d,
+            Field::HeatFluxOverRho2 => d,
+        }
+    }
+}
+
 /// The evolving state plus the fields the passes derive from it.
 #[derive(Clone, Debug, Default)]
 pub struct Particles<const D: usize> {
@@ -240,6 +265,28 @@ impl<const D: usize> Particles<D> {
         self.internal_energy.push(0.0);
         self.acceleration.push(SVector::zeros());
         self.energy_rate.push(0.0);
+    }
+
+    /// Append field `f` of particle i to `out` (`Field::width` values).
+    pub fn pack_field(&self, f: Field, i: usize, out: &mut Vec<f64>) {
+        match f {
+            Field::Density => out.push(self.density[i]),
+            Field::Temperature => out.push(self.temperature[i]),
+            Field::PressureOverRho2 => out.push(self.pressure_over_rho2[i]),
+            Field::StressOverRho2 => out.extend_from_slice(self.stress_over_rho2[i].as_slice()),
+            Field::HeatFluxOverRho2 => out.extend_from_slice(self.heat_flux_over_rho2[i].as_slice()),
+        }
+    }
+
+    /// Set field `f` of particle i from `values` (`Field::width` of them).
+    pub fn unpack_field(&mut self, f: Field, i: usize, values: &[f64]) {
+        match f {
+            Field::Density => self.density[i] = values[0],
+            Field::Temperature => self.temperature[i] = values[0],
+            Field::PressureOverRho2 => self.pressure_over_rho2[i] = values[0],
+            Field::StressOverRho2 => self.stress_over_rho2[i].as_mut_slice().copy_from_slice(values),
+            Field::HeatFluxOverRho2 => self.heat_flux_over_rho2[i].as_mut_slice().copy_from_slice(values),
+        }
     }
 
     pub fn is_fluid(&self, i: usize) -> bool {

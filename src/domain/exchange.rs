@@ -7,12 +7,12 @@
 //!
 //! The halo plan (which owned particle goes to which rank) is made when the
 //! neighbour list is rebuilt and reused until the next rebuild: every later
-//! exchange of the step (positions, pass-1 fields, heat flux) sends the same
+//! exchange of the step (positions, then the fields each pass declares) sends the same
 //! particles in the same order, so the receiver knows where each value goes.
 
 use super::slabs::Slabs;
 use super::Domain;
-use crate::particles::{Kind, Particles};
+use crate::particles::{Field, Kind, Particles};
 use nalgebra::SVector;
 
 /// The slabs and the current halo plan of this rank.
@@ -251,45 +251,30 @@ impl Decomposition {
         );
     }
 
-    /// After pass 1: the fields that neighbours read in passes 2 and 3
-    /// (density, temperature, p/rho^2 and, with viscosity, the stress tensor).
-    pub fn exchange_pass1_fields<const D: usize>(&self, domain: &Domain, p: &mut Particles<D>) {
-        let tensor = p.fields.stress_tensor;
-        let width = 3 + if tensor { D * D } else { 0 };
+    /// After a pass: the fields it declares (`particles::Field`), for every
+    /// ghost, in the order given. Nothing is sent when the list is empty.
+    pub fn exchange_declared<const D: usize>(&self, domain: &Domain, p: &mut Particles<D>, fields: &[Field]) {
+        if fields.is_empty() {
+            return;
+        }
+        let width = fields.iter().map(|f| f.width(D)).sum();
         self.exchange_fields(
             domain,
             p,
             width,
             |p, i, out| {
-                out.push(p.density[i]);
-                out.push(p.temperature[i]);
-                out.push(p.pressure_over_rho2[i]);
-                if tensor {
-                    out.extend_from_slice(p.stress_over_rho2[i].as_slice());
+                for &f in fields {
+                    p.pack_field(f, i, out);
                 }
             },
             |p, g, rec| {
-                p.density[g] = rec[0];
-                p.temperature[g] = rec[1];
-                p.pressure_over_rho2[g] = rec[2];
-                if tensor {
-                    p.stress_over_rho2[g].as_mut_slice().copy_from_slice(&rec[3..3 + D * D]);
+                let mut at = 0;
+                for &f in fields {
+                    let w = f.width(D);
+                    p.unpack_field(f, g, &rec[at..at + w]);
+                    at += w;
                 }
             },
-        );
-    }
-
-    /// After pass 2: the heat flux Q/rho^2 (only with conduction).
-    pub fn exchange_heat_flux<const D: usize>(&self, domain: &Domain, p: &mut Particles<D>) {
-        if !p.fields.heat_flux {
-            return;
-        }
-        self.exchange_fields(
-            domain,
-            p,
-            D,
-            |p, i, out| push_vector(out, &p.heat_flux_over_rho2[i]),
-            |p, g, rec| p.heat_flux_over_rho2[g] = read_vector(rec),
         );
     }
 }

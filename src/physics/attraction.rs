@@ -6,6 +6,7 @@
 //!   dv_i/dt += 2a m_j grad_i W_ij(H)
 //!   du_i/dt += -a m_j v_ij . grad_i W_ij(H)
 
+use crate::kernel::Lucy;
 use nalgebra::SVector;
 
 /// Scene section `[attraction]`.
@@ -26,14 +27,21 @@ impl Attraction {
         (grad_sum * (2.0 * self.a), -self.a * work_sum)
     }
 
-    /// (acceleration per unit m_j, du/dt per unit m_j) of one pair (tests,
-    /// and the definition the sums above factor).
+    /// One pair's terms of the two sums that `sums` scales: m_j grad_i W_ij(H)
+    /// and v_ij . m_j grad_i W_ij(H), for a pair at distance r < H. The
+    /// force pass adds these for every neighbour (short and long part of the
+    /// row alike); the mass goes into the kernel factor first, so the sum
+    /// is the one the scaling factors out.
     #[inline]
-    pub fn pair<const D: usize>(
-        &self,
+    pub fn pair_terms<const D: usize>(
+        long: &Lucy<D>,
+        m_j: f64,
+        x_ij: &SVector<f64, D>,
+        r: f64,
         v_ij: &SVector<f64, D>,
-        grad_w_long: &SVector<f64, D>,
     ) -> (SVector<f64, D>, f64) {
-        (grad_w_long * (2.0 * self.a), -self.a * v_ij.dot(grad_w_long))
+        let grad_w = x_ij * (m_j * long.dwdr_over_r_inside(r));
+        let work = v_ij.dot(&grad_w);
+        (grad_w, work)
     }
 }

@@ -18,9 +18,11 @@ pub mod thermostat;
 pub mod viscosity;
 pub mod wall;
 
+use self::core::HooverCore;
 use crate::kernel::Lucy;
 use crate::neighbors::{Cutoffs, NeighborList};
-use crate::particles::{Kind, Particles};
+use crate::particles::{Field, Kind, Particles};
+use crate::scene::schema::{CaloricDensityChoice, Scene};
 use anti_clumping::AntiClumping;
 use artificial_viscosity::ArtificialViscosity;
 use attraction::Attraction;
@@ -62,6 +64,51 @@ pub struct Physics<const D: usize> {
 }
 
 impl<const D: usize> Physics<D> {
+    /// Build the physics pipeline from the scene: `None` for every effect it
+    /// does not name. `rho_liquid` turns a kinematic viscosity into a dynamic one.
+    pub fn from_scene(scene: &Scene, rho_liquid: f64) -> Self {
+        let m = &scene.material;
+        let eos = VdwEos { a: m.a, b: m.b, k: m.k };
+        let caloric_density = match m.caloric_density {
+            CaloricDensityChoice::Short => CaloricDensity::Short,
+            CaloricDensityChoice::Long => CaloricDensity::Long,
+        };
+        let needs_long = scene.attraction.is_some() || caloric_density == CaloricDensity::Long;
+        Self {
+            eos,
+            heat_capacity: 0.5 * D as f64 * m.k,
+            short: Lucy::new(m.h),
+            long: needs_long.then(|| Lucy::new(m.h_long())),
+            caloric_density,
+            attraction: scene.attraction.as_ref().map(|_| Attraction { a: m.a }),
+            viscosity: scene.viscosity.as_ref().map(|v| Viscosity {
+                shear: v.shear.unwrap_or_else(|| v.kinematic.unwrap_or(0.0) * rho_liquid),
+                bulk: v.bulk,
+            }),
+            artificial_viscosity: scene
+                .artificial_viscosity
+                .as_ref()
+                .map(|a| ArtificialViscosity { beta: a.beta }),
+            anti_clumping: scene.anti_clumping.as_ref().map(|a| AntiClumping {
+                core: HooverCore {
+                    strength: a.strength,
+                    range: a.range,
+                },
+            }),
+            wall: scene.wall.as_ref().map(|w| Wall {
+                core: HooverCore {
+                    strength: w.strength,
+                    range: w.range,
+                },
+            }),
+            gravity: scene.gravity.as_ref().map(|g| Gravity { g: g.g() }),
+            conduction: scene.conduction.as_ref().map(|c| Conduction { kappa: c.kappa }),
+            thermostat: scene.thermostat.as_ref().map(|t| Thermostat {
+                temperature: t.temperature.unwrap_or(m.temperature),
+            }),
+        }
+    }
+
     /// Names of the effects that are on, as the scene spells their sections.
     pub fn active_effects(&self) -> Vec<&'static str> {
         let mut names = vec!["pressure"];
@@ -100,9 +147,29 @@ impl<const D: usize> Physics<D> {
         }
     }
 
+    /// The fields pass 1 (`density_pass`) writes that passes 2 and 3 read
+    /// from neighbours: the halo exchange copies them to ghosts after it.
+    pub fn fields_after_density(&self) -> Vec<Field> {
+        let mut fields = vec![Field::Density, Field::Temperature, Field::PressureOverRho2];
+        if self.viscosity.is_some() {
+            fields.push(Field::StressOverRho2);
+        }
+        fields
+    }
+
+    /// The fields pass 2 (`heat_flux_pass`) writes that pass 3 reads from
+    /// neighbours: none without conduction.
+    pub fn fields_after_heat_flux(&self) -> Vec<Field> {
+        if self.conduction.is_some() {
+            vec![Field::HeatFluxOverRho2]
+        } else {
+            Vec::new()
+        }
+    }
+
     /// The caloric density rho* of particle i.
     #[inline]
-    fn caloric_density_of(&self, p: &Particles<D>, i: usize) -> f64 {
+    pub fn caloric_density_of(&self, p: &Particles<D>, i: usize) -> f64 {
         match self.caloric_density {
             CaloricDensity::Short => p.density[i],
             CaloricDensity::Long => p.density_long[i],
@@ -307,10 +374,10 @@ impl<const D: usize> Physics<D> {
                 }
                 if let Some((_, long, long2)) = attraction {
                     if r2 < long2 {
-                        let grad_w = x_ij * (m_j * long.dwdr_over_r_inside(r));
+                        let (grad_w, work) = Attraction::pair_terms(long, m_j, &x_ij, r, &v_ij);
                         attract += grad_w;
                         if ENERGY {
-                            attract_work += v_ij.dot(&grad_w);
+                            attract_work += work;
                         }
                     }
                 }
@@ -324,10 +391,11 @@ impl<const D: usize> Physics<D> {
                     if r2 >= long2 {
                         continue;
                     }
-                    let grad_w = x_ij * (p.mass[j] * long.dwdr_over_r_inside(r2.sqrt()));
+                    let v_ij = vi - p.velocity[j];
+                    let (grad_w, work) = Attraction::pair_terms(long, p.mass[j], &x_ij, r2.sqrt(), &v_ij);
                     attract += grad_w;
                     if ENERGY {
-                        attract_work += (vi - p.velocity[j]).dot(&grad_w);
+                        attract_work += work;
                     }
                 }
                 let (a_sum, du_sum) = attr.sums(&attract, attract_work);

@@ -323,6 +323,11 @@ pub struct Relax {
     /// collapse from building up inertia that focuses into the density pole.
     #[serde(default = "default_relax_damping")]
     pub damping: f64,
+    /// A directory where relaxed drops are stored and read back (bit for
+    /// bit), keyed by everything that enters the relaxation: scans and
+    /// repeated runs of one drop relax it once. Not set: no cache.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cache_dir: Option<String>,
 }
 
 fn default_relax_damping() -> f64 {

@@ -1,0 +1,144 @@
+//! The state checks after every step: which owned fluid particle went bad
+//! (not finite, at the density pole, below zero temperature, out of the box,
+//! behind the wall), the failure all ranks agree on, and the stop that keeps
+//! the last good state.
+
+use super::output::Output;
+use super::simulation::{Simulation, StateFailure};
+use super::RunError;
+use crate::particles::{Kind, OwnedState};
+
+impl<const D: usize> Simulation<'_, D> {
+    /// What is wrong with owned fluid particle i, if anything: (quantity, detail).
+    fn particle_problem(&self, i: usize) -> Option<(&'static str, String)> {
+        let p = &self.particles;
+        let x = p.position[i];
+        if x.iter().chain(p.velocity[i].iter()).any(|v| !v.is_finite()) || !p.internal_energy[i].is_finite() {
+            return Some((
+                "position/velocity/internal_energy",
+                "is not finite (NaN or infinite)".into(),
+            ));
+        }
+        let limit = self.limits.density_limit;
+        let pole = limit * self.physics.eos.pole_density();
+        if !(p.density[i] < pole) {
+            let detail = format!(
+                "{:.6} reached {limit}/b = {pole:.4} (the vdW pole is at 1/b; run.density_limit)",
+                p.density[i]
+            );
+            return Some(("density", detail));
+        }
+        // Energy mode: near the pole the vdW adiabat is steep (T ~ rho/(1 - b rho)
+        // in 2D), so a particle whose density falls from 1.78 to 1.5 cools by
+        // a factor 2.7; without viscosity or conduction to heat it back, T
+        // can reach 0 and below (u < -a rho*), where the pressure turns
+        // negative and the particles clump: garbage, not physics.
+        if self.physics.energy_mode() && !(p.temperature[i] > 0.0) {
+            let detail = format!(
+                "{:.6} fell to or below 0 (energy mode: expansion cooled the particle; material.caloric_density = \"long\" or [conduction] keep it warmer, [thermostat] holds T; docs/stability.md)",
+                p.temperature[i]
+            );
+            return Some(("temperature", detail));
+        }
+        let bounds = self.limits.bounds;
+        if bounds.outside(&x) {
+            let detail = format!(
+                "{:?} left the domain [{:?}, {:?}]",
+                x.as_slice(),
+                bounds.min.as_slice(),
+                bounds.max.as_slice()
+            );
+            return Some(("position", detail));
+        }
+        let wall = self.limits.wall.filter(|w| w.behind(&x))?;
+        let detail = format!(
+            "y = {:.4} is behind the wall (bottom row at y = {:.4}): the wall leaked",
+            x[1], wall.bottom
+        );
+        Some(("position", detail))
+    }
+
+    /// The first bad particle of this rank, in id order, if any.
+    pub fn check_state(&self) -> Option<StateFailure> {
+        let p = &self.particles;
+        let mut worst: Option<StateFailure> = None;
+        for i in 0..p.n_owned {
+            if p.kind[i] != Kind::Fluid {
+                continue;
+            }
+            let found = self.particle_problem(i).map(|(quantity, detail)| StateFailure {
+                step: self.step,
+                particle: p.id[i],
+                quantity,
+                detail,
+            });
+            if let Some(f) = found {
+                if worst.as_ref().is_none_or(|w| f.particle < w.particle) {
+                    worst = Some(f);
+                }
+            }
+        }
+        worst
+    }
+}
+
+/// After `close_step`: the failure with the lowest particle id over all
+/// ranks, described the same on every rank (None when no rank found one).
+/// Collective only when some rank failed (every rank knows that flag).
+pub fn shared_failure<const D: usize>(sim: &Simulation<D>, with_step: bool) -> Option<String> {
+    if !sim.failed_somewhere {
+        return None;
+    }
+    sim.domain.first_message(sim.failure.clone().map(|f| {
+        let step = if with_step {
+            format!("step {}: ", f.step)
+        } else {
+            String::new()
+        };
+        (
+            f.particle,
+            format!("{step}particle {}: {} {}", f.particle, f.quantity, f.detail),
+        )
+    }))
+}
+
+/// The last state that passed the checks, kept after every step (in reused
+/// memory) so that a run going bad can write it.
+pub struct LastGood<const D: usize> {
+    state: OwnedState<D>,
+    time: f64,
+}
+
+impl<const D: usize> LastGood<D> {
+    pub fn of(sim: &Simulation<D>) -> Self {
+        Self {
+            state: sim.particles.owned_state(),
+            time: sim.time,
+        }
+    }
+
+    pub fn save(&mut self, sim: &Simulation<D>) {
+        sim.particles.save_owned_state(&mut self.state);
+        self.time = sim.time;
+    }
+
+    /// The state went bad: restore the last good state, write it as a
+    /// snapshot, and describe the failure. Collective.
+    pub fn stop(&self, sim: &mut Simulation<D>, failure: String, output: &mut Output<D>) -> RunError {
+        sim.particles.restore(&self.state);
+        sim.step -= 1;
+        sim.time = self.time;
+        sim.migrate();
+        sim.evaluate_forces(true);
+        let _ = output.flush_rows();
+        let kept = match output.snapshot(sim) {
+            Ok(()) => format!(
+                "last good state (step {}) written to snapshots/snap_{:08}.h5",
+                sim.step, sim.step
+            ),
+            Err(RunError::Io(e)) => format!("could not write the last good state: {e}"),
+            Err(_) => "could not write the last good state".into(),
+        };
+        RunError::Unstable(format!("the run became unstable at {failure}; {kept}"))
+    }
+}

@@ -1,0 +1,181 @@
+//! Prepare a run: the physics, the initial particles (from `setup/`, or every
+//! particle of a checkpoint), the domain box, the simulation on this rank's
+//! slab, energy mode's initial u, the restart's patches, and the first state
+//! check. Nothing is written here.
+
+use super::output::scene_fingerprint;
+use super::simulation::{Layout, Limits, Simulation, TimeControl};
+use super::{health, RunError};
+use crate::domain::Domain;
+use crate::io::checkpoint::{self, Restart};
+use crate::physics::Physics;
+use crate::scene::validate::Setup;
+use crate::scene::SceneError;
+use crate::setup::bounds::Bounds;
+use crate::setup::initial_particles;
+use nalgebra::SVector;
+use std::path::Path;
+
+/// A prepared run.
+pub struct Start<'d, const D: usize> {
+    pub sim: Simulation<'d, D>,
+    /// The checkpoint's step when restarting.
+    pub restart_step: Option<u64>,
+    pub n_total: u64,
+    pub n_fluid: u64,
+}
+
+pub fn prepare<'d, const D: usize>(
+    setup: &Setup,
+    domain: &'d Domain,
+    restart_from: Option<&Path>,
+) -> Result<Start<'d, D>, RunError> {
+    let scene = &setup.scene;
+    // A restart reads its checkpoint on every rank; every rank reaches the
+    // same verdict on the same file, so the message is the same everywhere.
+    let restart = match restart_from {
+        Some(path) => Some(
+            checkpoint::read_checkpoint::<D>(path, &scene_fingerprint(scene)).map_err(|m| {
+                RunError::Scene(SceneError::new(
+                    "--restart",
+                    &m,
+                    "a complete checkpoint.h5 written by this scene",
+                ))
+            })?,
+        ),
+        None => None,
+    };
+    let physics = Physics::<D>::from_scene(scene, setup.rho_liquid);
+    if domain.is_root() {
+        log_configuration(setup, &physics, domain);
+    }
+    // Every rank builds the same initial state (or reads the same
+    // checkpoint); Simulation::new keeps its slab.
+    let all = match &restart {
+        Some(r) => {
+            if domain.is_root() {
+                log::info!(
+                    "restarting from {} at step {}, t = {} ({} particles)",
+                    restart_from.map(|p| p.display().to_string()).unwrap_or_default(),
+                    r.clock.step,
+                    r.clock.time,
+                    r.particles.len()
+                );
+            }
+            r.particles.clone()
+        }
+        None => initial_particles::<D>(setup, &physics, domain).map_err(RunError::Scene)?,
+    };
+    let bounds = match (&restart, &scene.domain) {
+        // The box (and with it the cell grid's anchor) of the original run.
+        (Some(r), _) => Bounds::new(
+            SVector::from_column_slice(&r.clock.box_min),
+            SVector::from_column_slice(&r.clock.box_max),
+        ),
+        (None, Some(b)) => Bounds::new(
+            SVector::from_iterator(b.min.iter().copied()),
+            SVector::from_iterator(b.max.iter().copied()),
+        ),
+        (None, None) => Bounds::around(&all.position).for_scene_without_domain(physics.cutoffs().max()),
+    };
+    let n_total = all.len() as u64;
+    let n_fluid = (0..all.len()).filter(|&i| all.is_fluid(i)).count() as u64;
+    let mut sim = Simulation::new(
+        physics,
+        all,
+        domain,
+        Limits::from_scene(scene, bounds),
+        TimeControl::from_scene(scene),
+        Layout::from_scene(scene),
+    );
+    if sim.physics.energy_mode() && restart.is_none() {
+        set_initial_internal_energy(&mut sim, scene.material.temperature);
+        // The first step limit was taken while u was not yet set: take it again.
+        sim.dt = scene.time.dt;
+    }
+    if let Some(r) = &restart {
+        restore_clock_and_forces(&mut sim, r);
+    }
+    // The state checks again, now with u set (and the restart's clock).
+    sim.close_step(true);
+    if let Some(r) = &restart {
+        // As the original run after this step: its dt, and lists rebuilt next.
+        sim.dt = r.clock.dt;
+        sim.force_rebuild_next();
+    }
+    // Every rank takes the same branch with the same message.
+    if let Some(what) = health::shared_failure(&sim, false) {
+        return Err(RunError::Scene(SceneError::new(
+            "drop",
+            &format!("the initial state is bad: {what}"),
+            "drops in the liquid window, away from the wall, inside the domain",
+        )));
+    }
+    Ok(Start {
+        restart_step: restart.as_ref().map(|r| r.clock.step),
+        sim,
+        n_total,
+        n_fluid,
+    })
+}
+
+/// Energy mode starts from u = c_v T0 - a rho* of the initial density; the
+/// forces are evaluated again with it.
+fn set_initial_internal_energy<const D: usize>(sim: &mut Simulation<D>, temperature: f64) {
+    for i in 0..sim.particles.n_owned {
+        if sim.particles.is_fluid(i) {
+            let rho_star = sim.physics.caloric_density_of(&sim.particles, i);
+            sim.particles.internal_energy[i] = sim.physics.internal_energy_at(temperature, rho_star);
+        }
+    }
+    sim.evaluate_forces(true);
+}
+
+/// The first kick of a restart uses the checkpoint's forces, not the ones
+/// just evaluated with lists built here (their order differs from the
+/// original run's, and so may the last bits); the clock is the checkpoint's.
+fn restore_clock_and_forces<const D: usize>(sim: &mut Simulation<D>, r: &Restart<D>) {
+    let p = &mut sim.particles;
+    for i in 0..p.n_owned {
+        let k = p.id[i] as usize;
+        p.acceleration[i] = r.particles.acceleration[k];
+        p.energy_rate[i] = r.particles.energy_rate[k];
+    }
+    sim.time = r.clock.time;
+    sim.step = r.clock.step;
+}
+
+/// The run's configuration in the log (rank 0).
+fn log_configuration<const D: usize>(setup: &Setup, physics: &Physics<D>, domain: &Domain) {
+    let scene = &setup.scene;
+    log::info!(
+        "dimension {D}, {} rank(s); active effects: {}",
+        domain.size,
+        physics.active_effects().join(", ")
+    );
+    let dec = &scene.decomposition;
+    log::info!(
+        "decomposition: {} slab(s) across {:?}, faces rebalanced every {} steps, neighbour-list skin {}",
+        domain.size,
+        dec.split_axis,
+        dec.rebalance_every,
+        dec.skin
+    );
+    log::info!(
+        "mode: {}; liquid density at T0 = {:.4}; h = {}, H = {}",
+        if physics.energy_mode() {
+            "energy (u integrated)"
+        } else {
+            "isothermal (thermostat)"
+        },
+        setup.rho_liquid,
+        physics.short.h,
+        physics.long.map(|l| l.h).unwrap_or(f64::NAN)
+    );
+    if let Some(u) = &setup.units {
+        log::info!(
+            "units: 1 length = {:.4e} m, 1 time = {:.4e} s; We {:.3}, Re {:.2}, Bo {:.4}; reduced U {:.4}, g {:.5}, nu {:.5} (model gamma {})",
+            u.length, u.time, u.weber, u.reynolds, u.bond, u.speed, u.gravity, u.kinematic_viscosity, u.model_surface_tension
+        );
+    }
+}

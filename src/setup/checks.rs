@@ -1,0 +1,158 @@
+//! The initial-state checks: the drops against the wall and the domain box
+//! (before the relaxation on the lattice, and after it exactly), and the
+//! wall's barrier against the impact's kinetic energy.
+
+use super::bounds::Bounds;
+use super::contact_speed::contact_speed_limit;
+use crate::physics::Physics;
+use crate::scene::init::centroid;
+use crate::scene::schema::{BarrierCheck, Scene};
+use crate::scene::wall::wall_barrier;
+use crate::scene::SceneError;
+use nalgebra::SVector;
+
+/// Before any relaxation: refuse drops whose (scaled, placed) lattice lies
+/// deeper than `margin` inside the wall or farther than `margin` outside the
+/// domain box. Relaxation moves a drop's surface by less than the margin
+/// (two lattice spacings are used), so a drop refused here would be refused
+/// after it, minutes later for a large drop; closer cases are left to the
+/// exact checks on the relaxed drops.
+pub fn check_lattice<const D: usize>(
+    scene: &Scene,
+    drops: &[Vec<SVector<f64, D>>],
+    margin: f64,
+) -> Result<(), SceneError> {
+    if let Some(w) = &scene.wall {
+        for (k, points) in drops.iter().enumerate() {
+            if let Some(x) = points.iter().find(|x| x[1] < w.y - margin) {
+                return Err(SceneError::new(
+                    &format!("drop.{k}.center"),
+                    &format!(
+                        "drop {k} overlaps the wall: its lattice (before relaxation) has a particle at y = {:.3}, below the wall surface y = {}",
+                        x[1], w.y
+                    ),
+                    &format!("a placement whose lowest particle is at least wall.range = {} above wall.y (e.g. place = \"on_wall\")", w.range),
+                ));
+            }
+        }
+    }
+    if let Some(b) = &scene.domain {
+        let bounds = Bounds::<D>::new(
+            SVector::from_iterator(b.min.iter().map(|v| v - margin)),
+            SVector::from_iterator(b.max.iter().map(|v| v + margin)),
+        );
+        for (k, points) in drops.iter().enumerate() {
+            if points.iter().any(|x| bounds.outside(x)) {
+                return Err(outside_box(&format!(
+                    "drop {k}'s lattice (before relaxation) reaches outside the domain box"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn outside_box(what: &str) -> SceneError {
+    SceneError::new(
+        "domain",
+        what,
+        "a domain.min/domain.max that contains every initial particle (or leave [domain] out)",
+    )
+}
+
+/// Every initial particle (drops, then wall: `k` is the particle's id) must
+/// lie inside the domain box.
+pub fn check_inside_box<const D: usize>(bounds: &Bounds<D>, positions: &[SVector<f64, D>]) -> Result<(), SceneError> {
+    match positions.iter().position(|x| bounds.outside(x)) {
+        Some(k) => Err(outside_box(&format!("particle {k} starts outside the domain box"))),
+        None => Ok(()),
+    }
+}
+
+/// No drop particle below the wall surface or within the core range of a
+/// wall particle.
+pub fn check_wall_overlap<const D: usize>(
+    scene: &Scene,
+    drops: &[Vec<SVector<f64, D>>],
+    wall: &[SVector<f64, D>],
+) -> Result<(), SceneError> {
+    let Some(w) = &scene.wall else { return Ok(()) };
+    for (k, points) in drops.iter().enumerate() {
+        for x in points {
+            let below = x[1] < w.y + 1e-12;
+            let overlapping = wall.iter().any(|p| (p - x).norm() < w.range);
+            if below || overlapping {
+                return Err(SceneError::new(
+                    &format!("drop.{k}.center"),
+                    &format!(
+                        "drop {k} overlaps the wall: a particle at y = {:.3} is within the core range {} of the wall surface y = {}",
+                        x[1], w.range, w.y
+                    ),
+                    &format!("a placement whose lowest particle is at least wall.range = {} above wall.y (e.g. place = \"on_wall\")", w.range),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// docs/model.md §24 item 2: compare the wall's barrier with the largest kinetic
+/// energy per particle the scene can produce (initial speed plus the fall).
+pub fn check_barrier<const D: usize>(
+    scene: &Scene,
+    physics: &Physics<D>,
+    drops: &[Vec<SVector<f64, D>>],
+) -> Result<(), SceneError> {
+    let Some(w) = &scene.wall else { return Ok(()) };
+    let barrier = wall_barrier(D, w);
+    let g = physics.gravity.map(|g| g.g).unwrap_or(0.0);
+    let mut energy: f64 = 0.0;
+    for (drop, points) in scene.drops.iter().zip(drops) {
+        let v2: f64 = drop
+            .velocity
+            .as_ref()
+            .map(|v| v.iter().map(|x| x * x).sum())
+            .unwrap_or(0.0);
+        // The fall of the drop's centre of mass to the wall surface.
+        let height = (centroid(points)[1] - w.y).max(0.0);
+        energy = energy.max(scene.material.mass * (0.5 * v2 + g * height));
+    }
+    let message = format!(
+        "the wall's barrier {barrier:.3} (summed core potential on the weakest path) is below the largest kinetic energy per particle {energy:.3}: the drop would pass through the wall"
+    );
+    let allowed = "a barrier above that energy: raise wall.strength (the barrier scales as strength/spacing), lower wall.spacing, or lower the speed; or wall.barrier_check = \"warn\" to run anyway";
+    if barrier < energy {
+        match w.barrier_check {
+            BarrierCheck::Refuse => return Err(SceneError::new("wall.strength", &message, allowed)),
+            BarrierCheck::Warn => {
+                log::warn!("{message}; running anyway (wall.barrier_check = \"warn\"); a leak stops the run")
+            }
+        }
+    } else if barrier < 3.0 * energy {
+        log::warn!("wall barrier {barrier:.3} is less than 3x the largest kinetic energy per particle {energy:.3}: the whole drop pushes its bottom layer, the wall may leak");
+    } else {
+        log::info!("wall barrier {barrier:.3} against the largest kinetic energy per particle {energy:.3}");
+    }
+    // After the refusal, so that a refused scene prints its one error line only.
+    for (k, (drop, points)) in scene.drops.iter().zip(drops).enumerate() {
+        let v2: f64 = drop
+            .velocity
+            .as_ref()
+            .map(|v| v.iter().map(|x| x * x).sum())
+            .unwrap_or(0.0);
+        // The speed at first contact: the fall of the drop's bottom to the wall.
+        let Bounds { min: lo, max: hi } = Bounds::around(points);
+        let speed = (v2 + 2.0 * g * (lo[1] - w.y).max(0.0)).sqrt();
+        // The table's D is the disk's diameter; a block's is its width.
+        let diameter = drop.diameter.unwrap_or(hi[0] - lo[0] + drop.spacing);
+        let limit = contact_speed_limit(diameter);
+        // 2 % above: the fall from the placement gap adds a little to a
+        // drop launched at exactly a measured speed.
+        if speed > 1.02 * limit {
+            log::warn!(
+                "drop {k} meets the wall at speed {speed:.3} (reduced), above {limit:.3}, the fastest impact of a drop this size (D {diameter:.1}) that passed first contact in docs/stability.md: expect the run to stop there on the density"
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,208 @@
+//! The initial state of a scene: the drops' lattices, the checks that need
+//! no relaxed drop (the wall and the box, on the lattice), the relaxation,
+//! the placement, the exact checks and the wall. Reads the scene, steps a
+//! `run::simulation::Simulation` to relax, writes nothing.
+
+pub mod bounds;
+pub mod checks;
+pub mod contact_speed;
+pub mod place;
+pub mod relax;
+
+use crate::domain::Domain;
+use crate::particles::{Kind, Particles};
+use crate::physics::Physics;
+use crate::scene::init::drop_lattice;
+use crate::scene::schema::Scene;
+use crate::scene::validate::Setup;
+use crate::scene::wall::wall_particles;
+use crate::scene::SceneError;
+use bounds::Bounds;
+use nalgebra::SVector;
+use relax::RelaxedDrop;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Lattice spacings by which relaxation may move a drop's surface, for the
+/// checks made before it (`checks::check_lattice`).
+const RELAXATION_MARGIN_IN_SPACINGS: f64 = 2.0;
+
+/// The initial particles of a scene: drops (relaxed and placed), then wall.
+/// Ids: drop 0's particles first, then drop 1's, ..., then the wall.
+pub fn initial_particles<const D: usize>(
+    setup: &Setup,
+    physics: &Physics<D>,
+    domain: &Domain,
+) -> Result<Particles<D>, SceneError> {
+    let scene = &setup.scene;
+    let lattices: Vec<Vec<SVector<f64, D>>> = scene.drops.iter().map(drop_lattice::<D>).collect();
+    if scene.relax.is_some() {
+        // What the relaxation starts from, placed: a drop inside the wall or
+        // outside the box is refused now, not after the relaxation.
+        let starts: Vec<Vec<SVector<f64, D>>> = scene
+            .drops
+            .iter()
+            .zip(&lattices)
+            .map(|(drop, points)| relax::scaled_to_density(points, scene.material.mass, drop.spacing, setup.rho_liquid))
+            .collect();
+        let placed = place_all(scene, starts);
+        let margin = RELAXATION_MARGIN_IN_SPACINGS * scene.drops.iter().map(|d| d.spacing).fold(0.0, f64::max);
+        checks::check_lattice(scene, &placed, margin)?;
+    }
+    let shapes = match &scene.relax {
+        Some(_) => relaxed_shapes(setup, physics, &lattices, domain)?,
+        None => lattices,
+    };
+    let drops = place_all(scene, shapes);
+    let wall_points = scene.wall.as_ref().map(wall_particles::<D>).unwrap_or_default();
+    checks::check_wall_overlap(scene, &drops, &wall_points)?;
+    checks::check_barrier(scene, physics, &drops)?;
+
+    let mut particles = Particles::<D>::default();
+    let mut id = 0u64;
+    for (k, (points, drop)) in drops.iter().zip(&scene.drops).enumerate() {
+        let v = drop
+            .velocity
+            .as_ref()
+            .map(|v| SVector::<f64, D>::from_iterator(v.iter().copied()))
+            .unwrap_or_else(SVector::zeros);
+        for x in points {
+            // u is set from T0 and the initial density after the first density pass.
+            particles.push(id, Kind::Fluid, k as i32, scene.material.mass, *x, v, f64::NAN);
+            id += 1;
+        }
+    }
+    for x in &wall_points {
+        particles.push(id, Kind::Wall, -1, scene.material.mass, *x, SVector::zeros(), 0.0);
+        id += 1;
+    }
+    if let Some(b) = &scene.domain {
+        let bounds = Bounds::new(
+            SVector::from_iterator(b.min.iter().copied()),
+            SVector::from_iterator(b.max.iter().copied()),
+        );
+        checks::check_inside_box(&bounds, &particles.position)?;
+    }
+    Ok(particles)
+}
+
+/// Every drop stretched and moved to its place, in scene order.
+fn place_all<const D: usize>(scene: &Scene, shapes: Vec<Vec<SVector<f64, D>>>) -> Vec<Vec<SVector<f64, D>>> {
+    let mut drops: Vec<Vec<SVector<f64, D>>> = Vec::with_capacity(shapes.len());
+    for (drop, mut points) in scene.drops.iter().zip(shapes) {
+        if drop.stretch != 1.0 {
+            points = place::stretched(&points, drop.stretch);
+        }
+        let placed = place::placed(scene, drop, &points, drops.last().map(Vec::as_slice));
+        drops.push(placed);
+    }
+    drops
+}
+
+/// The relaxed shape of every drop (centred positions). Equal lattices relax
+/// to equal shapes: each relaxes once, or is read from `relax.cache_dir`.
+fn relaxed_shapes<const D: usize>(
+    setup: &Setup,
+    physics: &Physics<D>,
+    lattices: &[Vec<SVector<f64, D>>],
+    domain: &Domain,
+) -> Result<Vec<Vec<SVector<f64, D>>>, SceneError> {
+    let scene = &setup.scene;
+    let relax = scene.relax.as_ref().expect("called with [relax]");
+    let mut done: HashMap<String, Vec<SVector<f64, D>>> = HashMap::new();
+    let mut shapes = Vec::with_capacity(lattices.len());
+    for (k, (drop, lattice)) in scene.drops.iter().zip(lattices).enumerate() {
+        let key = relax::relaxation_key(scene, drop, relax, setup.rho_liquid);
+        if let Some(shape) = done.get(&key) {
+            shapes.push(shape.clone());
+            continue;
+        }
+        let cache = relax
+            .cache_dir
+            .as_deref()
+            .map(|dir| relax::cache_file(Path::new(dir), &key));
+        let cached = cache
+            .as_deref()
+            .and_then(|file| relax::read_cached::<D>(file, &key, lattice.len()));
+        let relaxed = match cached {
+            Some(r) => {
+                if domain.is_root() {
+                    log::info!(
+                        "drop {k} ({} particles): relaxed drop read from {}",
+                        lattice.len(),
+                        cache.as_deref().map(|f| f.display().to_string()).unwrap_or_default()
+                    );
+                }
+                r
+            }
+            None => {
+                let start = relax::scaled_to_density(lattice, scene.material.mass, drop.spacing, setup.rho_liquid);
+                let r = relax::relax_drop(scene, physics, start, relax, k, domain)?;
+                if let (Some(file), true) = (cache.as_deref(), domain.is_root()) {
+                    if let Err(e) = relax::write_cached(file, &key, &r) {
+                        log::warn!(
+                            "relax.cache_dir: cannot store drop {k}'s relaxed shape in {}: {e}",
+                            file.display()
+                        );
+                    }
+                }
+                r
+            }
+        };
+        report_relaxed(setup, k, lattice.len(), &relaxed, domain);
+        done.insert(key, relaxed.position.clone());
+        shapes.push(relaxed.position);
+    }
+    Ok(shapes)
+}
+
+/// The relaxed drop's centre density against the liquid's (rank 0 logs).
+fn report_relaxed<const D: usize>(setup: &Setup, k: usize, n: usize, relaxed: &RelaxedDrop<D>, domain: &Domain) {
+    if !domain.is_root() {
+        return;
+    }
+    let centre = relaxed.centre_density();
+    let max = relaxed.density.iter().copied().fold(f64::MIN, f64::max);
+    let steps = setup.scene.relax.as_ref().map(|r| r.steps).unwrap_or(0);
+    log::info!(
+        "drop {k} ({n} particles) relaxed for {steps} steps from its lattice scaled to the liquid density {:.4}: centre density {centre:.4}, largest {max:.4}",
+        setup.rho_liquid
+    );
+    if (centre / setup.rho_liquid - 1.0).abs() > 0.02 {
+        log::warn!(
+            "drop {k}: the relaxed centre density {centre:.4} is more than 2 % from the liquid's {:.4}: raise relax.steps",
+            setup.rho_liquid
+        );
+    }
+}
+
+/// `dropmpi check`: build the physics and the unrelaxed initial particles,
+/// run the wall, box and barrier checks, but write nothing and run no step.
+pub fn check_initial_state(setup: &Setup) -> Result<String, SceneError> {
+    let mut unrelaxed = setup.clone();
+    unrelaxed.scene.relax = None;
+    let scene = &setup.scene;
+    let n = match scene.dimension {
+        2 => initial_particles::<2>(
+            &unrelaxed,
+            &Physics::from_scene(scene, setup.rho_liquid),
+            &Domain::serial(),
+        )?
+        .len(),
+        _ => initial_particles::<3>(
+            &unrelaxed,
+            &Physics::from_scene(scene, setup.rho_liquid),
+            &Domain::serial(),
+        )?
+        .len(),
+    };
+    Ok(format!(
+        "{n} particles, {}D{}",
+        scene.dimension,
+        if scene.relax.is_some() {
+            " (relaxation not run by check; overlap checked on the unrelaxed lattice)"
+        } else {
+            ""
+        }
+    ))
+}
