@@ -16,6 +16,31 @@ import sys
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 from droptools.diagnostics import load_diagnostics  # noqa: E402
 
+
+LIMITS_CSV = os.path.join(os.path.dirname(__file__), "..", "..", "src", "setup", "contact_speed_limits.csv")
+
+
+def write_contact_speed_limits(measured):
+    """Merge the measured (D, U) limits into src/setup/contact_speed_limits.csv
+    (rows of sizes not rerun are kept) and say what changed."""
+    lines = open(LIMITS_CSV).read().splitlines()
+    comments = [l for l in lines if l.startswith("#")]
+    old = {}
+    for l in lines:
+        if l and not l.startswith("#") and not l.startswith("diameter"):
+            d, u = l.split(",")
+            old[float(d)] = float(u)
+    table = dict(old)
+    table.update(measured)
+    with open(LIMITS_CSV, "w") as f:
+        f.write("\n".join(comments + ["diameter,reduced_speed"] + [f"{d:g},{u:.4f}" for d, u in sorted(table.items())]) + "\n")
+    changed = [d for d, u in measured if old.get(d) != u]
+    kept = sorted(d for d in old if d not in dict(measured))
+    return ("  `src/setup/contact_speed_limits.csv` (the table of the warning) was written from these runs"
+            + (f": changed at D {', '.join(f'{d:g}' for d in changed)}" if changed else ", unchanged")
+            + (f"; not rerun here, kept: D {', '.join(f'{d:g}' for d in kept)}." if kept else "."))
+
+
 root = sys.argv[1]
 
 
@@ -292,21 +317,12 @@ if bounds:
               f"in none of the {len(runs_all)} runs did fluid pass the wall: the pole is reached before the core gives way. ") +
              "A scene whose drop meets the "
              "wall faster than the measured limit for its size gets a warning before it runs "
-             "(`CONTACT_SPEED_LIMITS`, `src/run.rs`).")
+             "(`src/setup/contact_speed_limits.csv`, written by this report).")
     w(text)
-    # The table the warning uses must be these runs' numbers.
-    src = open(os.path.join(os.path.dirname(__file__), "..", "..", "src", "run.rs")).read()
-    m = re.search(r"CONTACT_SPEED_LIMITS: \[\(f64, f64\); \d+\] = \[(.*?)\];", src, re.S)
-    table = [tuple(map(float, t)) for t in re.findall(r"\(([\d.]+), ([\d.]+)\)", m.group(1))] if m else []
-    measured = [(d, round(ul, 4)) for d, ul, _, _, _ in bounds]
-    # Sizes this generation did not rerun are compared with nothing (their rows are carried over).
-    rerun = {d for d, _ in measured}
-    compared = [t for t in table if t[0] in rerun]
-    same = compared == measured
-    unrun = [d for d, _ in table if d not in rerun]
-    w(f"  `CONTACT_SPEED_LIMITS` in `src/run.rs` {'matches' if same else '**does not match**'} these runs"
-      + ("" if same else f": {compared} against {measured}")
-      + (f" (not rerun here: D {', '.join(f'{d:g}' for d in unrun)})." if unrun else "."))
+    # The table the warning uses is these runs' numbers: written here, built
+    # into the binary (src/setup/contact_speed.rs). Sizes this generation did
+    # not rerun keep their rows.
+    w(write_contact_speed_limits([(d, round(ul, 4)) for d, ul, _, _, _ in bounds]))
 sp = []
 for path in glob.glob(os.path.join(root, "spinodal", "s*.json")):
     r = json.load(open(path))
