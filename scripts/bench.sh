@@ -105,6 +105,11 @@ def med(key, field):
 def share(key, name):
     return statistics.median(r["parts"].get(name, 0.0) for r in runs[key])
 
+def rest(key):
+    # The log's last two parts (src/run/progress.rs): output, and the integration and the rest.
+    return statistics.median(r["parts"].get("output (snapshots, diagnostics, checkpoints)", 0.0)
+                             + r["parts"].get("integration and the rest", 0.0) for r in runs[key])
+
 names = []
 for (name, _) in runs:
     if name not in names:
@@ -128,7 +133,7 @@ for name in names:
         shown = "2 x 1 at once" if ranks == 0 else ranks
         rows.append(f"| {name} | {runs[k][0]['n']} | {shown} | {ms:.1f} | {med(k, 'rate'):.3e} | {med(k, 'pairs'):.3e} | "
                     f"{share(k, 'communication'):.1f} | {share(k, 'neighbour search'):.1f} | {share(k, 'pass 1 (densities)'):.1f} | "
-                    f"{share(k, 'pass 3 (forces)'):.1f} | {share(k, 'integration and output'):.1f} | "
+                    f"{share(k, 'pass 3 (forces)'):.1f} | {rest(k):.1f} | "
                     f"{runs[k][0]['rebuilds']}/{steps} | {med(k, 'imbalance'):.3f} | {speedup} |")
 table = header + "\n" + "\n".join(rows)
 print(table)
