@@ -249,6 +249,36 @@ pub(super) fn summarise(
         thinnest_film_time: after(thinnest.map(|t| t.1)),
         thinnest_film_ms: after_ms(thinnest.map(|t| t.1)),
     };
+    let fragments = fragments_of(&frames, context, t0, units);
+    let psi = |f: Option<&FrameReport>| f.and_then(|f| f.main.as_ref()?.psi6_median);
+    let order = Order {
+        psi6_median_first: psi(frames.first()),
+        psi6_median_last: psi(frames.last()),
+    };
+    let contact_angle_deg = frames
+        .last()
+        .and_then(|f| f.main.as_ref())
+        .filter(|m| m.touching && m.rms_speed < options.rest_speed)
+        .and_then(|m| m.contact_angle_deg);
+    let run = run_report(dir, dimension, context, &frames, t0, units);
+    RunAnalysis {
+        run,
+        main_drop,
+        fragments,
+        order,
+        contact_angle_deg,
+        checks,
+        budget,
+        snapshots: frames,
+    }
+}
+
+/// The fragments over the run: count, most at once, the mass outside the
+/// main drop, and when the main drop first held less than `WHOLE` of the
+/// fluid (after first contact when there is a wall).
+fn fragments_of(frames: &[FrameReport], context: &Context, t0: Option<f64>, units: Option<UnitScales>) -> Fragments {
+    let ms = |t: f64| units.map(|u| t * u.time_s * 1e3);
+    let after = |t: Option<f64>| t.zip(t0).map(|(t, t0)| t - t0);
     let outside = |f: &FrameReport| 1.0 - f.main.as_ref().map_or(0.0, |m| m.mass_fraction);
     // Before first contact (with a wall) a drop cannot have lost a fragment to it.
     let counted = |f: &&FrameReport| context.wall.is_none() || t0.is_some_and(|t0| f.time >= t0);
@@ -257,7 +287,7 @@ pub(super) fn summarise(
         .filter(counted)
         .find(|f| outside(f) > 1.0 - WHOLE)
         .map(|f| f.time);
-    let fragments = Fragments {
+    Fragments {
         count: frames.last().map_or(0, |f| f.fragments),
         max_count: frames.iter().map(|f| f.fragments).max().unwrap_or(0),
         max_mass_fraction: frames.iter().map(outside).fold(0.0, f64::max),
@@ -271,25 +301,28 @@ pub(super) fn summarise(
             first_loss
         },
         first_ms: if context.wall.is_some() {
-            after_ms(first_loss)
+            after(first_loss).and_then(ms)
         } else {
             first_loss.and_then(ms)
         },
-    };
-    let psi = |f: Option<&FrameReport>| f.and_then(|f| f.main.as_ref()?.psi6_median);
-    let order = Order {
-        psi6_median_first: psi(frames.first()),
-        psi6_median_last: psi(frames.last()),
-    };
-    let contact_angle_deg = frames
-        .last()
-        .and_then(|f| f.main.as_ref())
-        .filter(|m| m.touching && m.rms_speed < options.rest_speed)
-        .and_then(|m| m.contact_angle_deg);
+    }
+}
+
+/// What the analysis read: the directory, snapshots, units, lengths, wall
+/// and the run's first contact and end.
+fn run_report(
+    dir: &Path,
+    dimension: usize,
+    context: &Context,
+    frames: &[FrameReport],
+    t0: Option<f64>,
+    units: Option<UnitScales>,
+) -> RunReport {
+    let ms = |t: f64| units.map(|u| t * u.time_s * 1e3);
     let mut gaps: Vec<f64> = frames.windows(2).map(|w| w[1].time - w[0].time).collect();
     gaps.sort_unstable_by(f64::total_cmp);
     let end_time = frames.last().map_or(0.0, |f| f.time);
-    let run = RunReport {
+    RunReport {
         dir: dir.display().to_string(),
         dimension,
         snapshots: frames.len(),
@@ -314,16 +347,6 @@ pub(super) fn summarise(
         first_contact_ms: t0.and_then(ms),
         end_time,
         end_ms: ms(end_time),
-    };
-    RunAnalysis {
-        run,
-        main_drop,
-        fragments,
-        order,
-        contact_angle_deg,
-        checks,
-        budget,
-        snapshots: frames,
     }
 }
 
