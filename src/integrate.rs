@@ -55,30 +55,64 @@ pub fn state_extremes<const D: usize>(p: &Particles<D>, physics: &Physics<D>) ->
     }
 }
 
-/// The stability limits of a state with these (global) extremes: CFL with
-/// the vdW sound speed, force, viscous and conduction limits (docs/model.md §21).
-pub fn step_limit<const D: usize>(e: &StateExtremes, physics: &Physics<D>, cfl: f64) -> f64 {
-    let h_e = 0.5 * physics.short.h;
-    let (c_max, v_max, a_max, rho_min) = (e.sound_speed_max, e.speed_max, e.acceleration_max, e.density_min);
-    let mut limit = f64::INFINITY;
-    if c_max + v_max > 0.0 {
-        limit = limit.min(cfl * h_e / (c_max + v_max));
+/// The time-step rule of docs/model.md §21: the constants its limits take
+/// from the model. The one rule behind both the run's adaptive step
+/// (`step_limit`, via `StepRule::of`) and validation's check of a fixed
+/// step against the initial state (`scene::validate::initial_step_limit`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepRule {
+    /// Smoothing length h of the short kernel (h_e = h/2).
+    pub h: f64,
+    /// CFL number C (`time.cfl`).
+    pub cfl: f64,
+    /// Dynamic viscosity max(eta, eta_v), shear and bulk; 0 without `[viscosity]`.
+    pub viscosity: f64,
+    /// Heat conductivity kappa; 0 without `[conduction]`.
+    pub kappa: f64,
+    /// Specific heat c_v (`physics::eos::heat_capacity`).
+    pub heat_capacity: f64,
+}
+
+impl StepRule {
+    /// The rule of a running simulation.
+    pub fn of<const D: usize>(physics: &Physics<D>, cfl: f64) -> Self {
+        Self {
+            h: physics.short.h,
+            cfl,
+            viscosity: physics.viscosity.map_or(0.0, |v| v.shear.max(v.bulk)),
+            kappa: physics.conduction.map_or(0.0, |c| c.kappa),
+            heat_capacity: physics.heat_capacity,
+        }
     }
-    if a_max > 0.0 {
-        limit = limit.min(0.25 * (h_e / a_max).sqrt());
-    }
-    if let Some(v) = &physics.viscosity {
-        let eta = v.shear.max(v.bulk);
+
+    /// The stability limits of a state with these (global) extremes: CFL with
+    /// the vdW sound speed, force, viscous and conduction limits, each
+    /// skipped when its rate is zero (infinite without any).
+    pub fn limit(&self, e: &StateExtremes) -> f64 {
+        let h_e = 0.5 * self.h;
+        let (c_max, v_max, a_max, rho_min) = (e.sound_speed_max, e.speed_max, e.acceleration_max, e.density_min);
+        let mut limit = f64::INFINITY;
+        if c_max + v_max > 0.0 {
+            limit = limit.min(self.cfl * h_e / (c_max + v_max));
+        }
+        if a_max > 0.0 {
+            limit = limit.min(0.25 * (h_e / a_max).sqrt());
+        }
+        let eta = self.viscosity;
         if eta > 0.0 && rho_min.is_finite() {
             limit = limit.min(0.125 * h_e * h_e * rho_min / eta);
         }
-    }
-    if let Some(c) = &physics.conduction {
-        if c.kappa > 0.0 && rho_min.is_finite() {
-            limit = limit.min(0.125 * h_e * h_e * rho_min * physics.heat_capacity / c.kappa);
+        if self.kappa > 0.0 && rho_min.is_finite() {
+            limit = limit.min(0.125 * h_e * h_e * rho_min * self.heat_capacity / self.kappa);
         }
+        limit
     }
-    limit
+}
+
+/// The stability limits of a state with these (global) extremes
+/// (docs/model.md §21): `StepRule::of(physics, cfl).limit(e)`.
+pub fn step_limit<const D: usize>(e: &StateExtremes, physics: &Physics<D>, cfl: f64) -> f64 {
+    StepRule::of(physics, cfl).limit(e)
 }
 
 /// Half kick: v += dt/2 a (and u += dt/2 du/dt in energy mode), fluid only.

@@ -80,6 +80,14 @@ impl VdwEos {
     }
 }
 
+/// Specific heat of the vdW fluid at constant volume, c_v = (d/2) k, in
+/// `dimension` dimensions (docs/model.md §5). The one formula: the physics
+/// pipeline and validation's step-limit estimate both call it.
+#[inline]
+pub fn heat_capacity(dimension: usize, k: f64) -> f64 {
+    0.5 * dimension as f64 * k
+}
+
 /// Root of a function with f(lo) < 0 < f(hi) by bisection to machine precision.
 fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> Option<f64> {
     if !(f(lo) <= 0.0 && f(hi) >= 0.0) {

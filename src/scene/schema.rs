@@ -397,6 +397,14 @@ pub struct ViscositySection {
     pub bulk: f64,
 }
 
+impl ViscositySection {
+    /// The shear (dynamic) viscosity eta: `shear`, or `kinematic` times the
+    /// liquid's density (0 with neither).
+    pub fn dynamic_shear(&self, rho_liquid: f64) -> f64 {
+        self.shear.unwrap_or_else(|| self.kinematic.unwrap_or(0.0) * rho_liquid)
+    }
+}
+
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArtificialViscositySection {
