@@ -1,0 +1,74 @@
+//! The effects' sections: `[viscosity]`, `[artificial_viscosity]`,
+//! `[anti_clumping]`, `[conduction]`, `[thermostat]` and `[gravity]`
+//! (`[wall]` has its own file).
+
+use super::checks::{err, non_negative, positive};
+use crate::scene::schema::Scene;
+use crate::scene::SceneError;
+
+/// Every effect but `[wall]` and `[gravity]`, for smoothing length `h` and
+/// critical temperature `t_c`.
+pub(super) fn effects(scene: &Scene, h: f64, t_c: f64) -> Result<(), SceneError> {
+    if let Some(v) = &scene.viscosity {
+        if v.shear.is_some() && v.kinematic.is_some() {
+            return Err(err(
+                "viscosity",
+                "sets both shear and kinematic".into(),
+                "one of viscosity.shear (eta) or viscosity.kinematic (nu)",
+            ));
+        }
+        if let Some(s) = v.shear {
+            non_negative("viscosity.shear", s)?;
+        }
+        if let Some(k) = v.kinematic {
+            non_negative("viscosity.kinematic", k)?;
+        }
+        non_negative("viscosity.bulk", v.bulk)?;
+    }
+    if let Some(av) = &scene.artificial_viscosity {
+        non_negative("artificial_viscosity.beta", av.beta)?;
+    }
+    if let Some(ac) = &scene.anti_clumping {
+        non_negative("anti_clumping.strength", ac.strength)?;
+        positive("anti_clumping.range", ac.range)?;
+        if ac.range > h {
+            return Err(err(
+                "anti_clumping.range",
+                format!("{} is larger than h = {}", ac.range, h),
+                "0 < range <= h",
+            ));
+        }
+    }
+    if let Some(c) = &scene.conduction {
+        non_negative("conduction.kappa", c.kappa)?;
+        if scene.thermostat.is_some() {
+            return Err(err(
+                "conduction",
+                "has no effect with [thermostat] (isothermal mode holds T fixed)".into(),
+                "[conduction] only in energy mode: remove [conduction] or [thermostat]",
+            ));
+        }
+    }
+    if let Some(t) = &scene.thermostat {
+        if let Some(temp) = t.temperature {
+            if !(temp > 0.0 && temp < t_c) {
+                return Err(err(
+                    "thermostat.temperature",
+                    format!("T = {temp} is not in (0, T_c)"),
+                    &format!("0 < T < {t_c:.5}"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `[gravity]`.
+pub(super) fn gravity(scene: &Scene) -> Result<(), SceneError> {
+    if let Some(g) = &scene.gravity {
+        if let Some(gv) = g.g {
+            non_negative("gravity.g", gv)?;
+        }
+    }
+    Ok(())
+}
