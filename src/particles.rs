@@ -17,6 +17,44 @@ pub enum Kind {
     Excluded = 2,
 }
 
+/// The kind's code table: the integer a kind is stored as in snapshots,
+/// checkpoints and exchange records, and its name in the `unit` text of
+/// the `kind` datasets and in messages. The one place that decodes it.
+impl Kind {
+    /// Every kind, in code order (`ALL[c].code() == c`).
+    pub const ALL: [Kind; 3] = [Kind::Fluid, Kind::Wall, Kind::Excluded];
+
+    /// The stored integer: 0 fluid, 1 wall, 2 excluded.
+    pub const fn code(self) -> u8 {
+        self as u8
+    }
+
+    /// The kind stored as `code`; `None` for a code no kind has.
+    pub const fn from_code(code: u8) -> Option<Kind> {
+        match code {
+            0 => Some(Kind::Fluid),
+            1 => Some(Kind::Wall),
+            2 => Some(Kind::Excluded),
+            _ => None,
+        }
+    }
+
+    /// The kind's name in texts: "fluid", "wall", "excluded".
+    pub const fn name(self) -> &'static str {
+        match self {
+            Kind::Fluid => "fluid",
+            Kind::Wall => "wall",
+            Kind::Excluded => "excluded",
+        }
+    }
+
+    /// The code table as text, "0 fluid, 1 wall, 2 excluded".
+    pub fn code_list() -> String {
+        let entries: Vec<String> = Self::ALL.iter().map(|k| format!("{} {}", k.code(), k.name())).collect();
+        entries.join(", ")
+    }
+}
+
 /// Apply `$body` to every per-particle column (`$v` is `&mut Vec<_>` of
 /// each in turn), so that adding a field cannot miss one of the operations
 /// that reshape the storage.
@@ -302,4 +340,20 @@ pub struct OwnedState<const D: usize> {
     pub position: Vec<SVector<f64, D>>,
     pub velocity: Vec<SVector<f64, D>>,
     pub internal_energy: Vec<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kind_codes_round_trip_and_unknown_codes_are_none() {
+        for (c, k) in Kind::ALL.iter().enumerate() {
+            assert_eq!(k.code() as usize, c);
+            assert_eq!(Kind::from_code(k.code()), Some(*k));
+        }
+        assert_eq!(Kind::from_code(Kind::ALL.len() as u8), None);
+        assert_eq!(Kind::from_code(u8::MAX), None);
+        assert_eq!(Kind::code_list(), "0 fluid, 1 wall, 2 excluded");
+    }
 }

@@ -4,6 +4,7 @@
 //! the pole 1/b, finite values.
 
 use super::frame::Frame;
+use crate::particles::Kind;
 use crate::scene::wall::WallFootprint;
 use serde::Serialize;
 
@@ -27,7 +28,7 @@ pub struct Checks {
 /// Fluid particles behind the wall in one snapshot.
 pub fn behind_wall<const D: usize>(frame: &Frame<D>, wall: &WallFootprint) -> usize {
     (0..frame.kind.len())
-        .filter(|&i| frame.kind[i] == 0 && wall.behind(&frame.position[i]))
+        .filter(|&i| frame.kind[i] == Kind::Fluid.code() && wall.behind(&frame.position[i]))
         .count()
 }
 
@@ -51,7 +52,7 @@ impl Checks {
         self.ids_once &= frame.id.iter().enumerate().all(|(k, &id)| id == k as u64);
         let n = frame.id.len();
         self.rows_constant &= *self.rows.get_or_insert(n) == n;
-        for i in (0..n).filter(|&i| frame.kind[i] == 0) {
+        for i in (0..n).filter(|&i| frame.kind[i] == Kind::Fluid.code()) {
             // Written so that NaN fails the finite check and leaves max_density.
             self.max_density = self.max_density.max(frame.density[i]);
         }

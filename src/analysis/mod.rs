@@ -15,6 +15,7 @@ mod grid;
 pub mod order;
 pub mod report;
 
+use crate::particles::Kind;
 use crate::scene::schema::Scene;
 use crate::scene::wall::WallFootprint;
 use frame::Frame;
@@ -144,8 +145,10 @@ fn centre<const D: usize>(x: &[SVector<f64, D>], idx: &[usize]) -> SVector<f64, 
 
 /// One snapshot: clusters, the main drop's shape, order and contact angle.
 pub fn analyse_frame<const D: usize>(frame: &Frame<D>, context: &Context, options: &Options) -> FrameReport {
-    let fluid: Vec<usize> = (0..frame.kind.len()).filter(|&i| frame.kind[i] == 0).collect();
-    let n_excluded = frame.kind.iter().filter(|&&k| k == 2).count();
+    let fluid: Vec<usize> = (0..frame.kind.len())
+        .filter(|&i| frame.kind[i] == Kind::Fluid.code())
+        .collect();
+    let n_excluded = frame.kind.iter().filter(|&&k| k == Kind::Excluded.code()).count();
     let x: Vec<SVector<f64, D>> = fluid.iter().map(|&i| frame.position[i]).collect();
     let v: Vec<SVector<f64, D>> = fluid.iter().map(|&i| frame.velocity[i]).collect();
     let rho: Vec<f64> = fluid.iter().map(|&i| frame.density[i]).collect();
