@@ -1,7 +1,9 @@
 //! One snapshot as the analysis reads it: row k is particle k (global-id
 //! order, `io/snapshot.rs`), every dataset's checksum checked.
 
-use crate::io::verify::{dataset, open, u64_attr};
+use crate::io::columns::{read_column, ID, KIND, POSITION, VELOCITY};
+use crate::io::hdf5::{f64_attr, open, u64_attr};
+use crate::io::snapshot::DENSITY;
 use nalgebra::SVector;
 use std::path::{Path, PathBuf};
 
@@ -18,7 +20,7 @@ pub struct Frame<const D: usize> {
     pub time: f64,
     pub units: Option<UnitScales>,
     pub id: Vec<u64>,
-    /// 0 fluid, 1 wall, 2 excluded (`particles::Kind`).
+    /// The kind codes (`particles::Kind::code`), as stored.
     pub kind: Vec<u8>,
     pub position: Vec<SVector<f64, D>>,
     pub velocity: Vec<SVector<f64, D>>,
@@ -37,9 +39,11 @@ impl<const D: usize> Frame<D> {
         if dimension != D as u64 {
             return Err(format!("{here}: dimension {dimension}, the scene's is {D}"));
         }
-        let f64_attr = |name: &str| file.attr(name).and_then(|a| a.read_scalar::<f64>());
-        let time = f64_attr("time").map_err(|e| format!("{here}: attribute 'time': {e}"))?;
-        let units = match (f64_attr("length_unit_m"), f64_attr("time_unit_s")) {
+        let time = f64_attr(&file, path, "time")?;
+        let units = match (
+            f64_attr(&file, path, "length_unit_m"),
+            f64_attr(&file, path, "time_unit_s"),
+        ) {
             (Ok(length_m), Ok(time_s)) => Some(UnitScales { length_m, time_s }),
             _ => None,
         };
@@ -47,11 +51,11 @@ impl<const D: usize> Frame<D> {
             step: u64_attr(&file, path, "step")?,
             time,
             units,
-            id: dataset(&file, path, "id", 1, true)?,
-            kind: dataset(&file, path, "kind", 1, true)?,
-            position: vectors(dataset(&file, path, "position", D, true)?),
-            velocity: vectors(dataset(&file, path, "velocity", D, true)?),
-            density: dataset(&file, path, "density", 1, true)?,
+            id: read_column(&file, path, &ID, D, true)?,
+            kind: read_column(&file, path, &KIND, D, true)?,
+            position: vectors(read_column(&file, path, &POSITION, D, true)?),
+            velocity: vectors(read_column(&file, path, &VELOCITY, D, true)?),
+            density: read_column(&file, path, &DENSITY, D, true)?,
         };
         let n = frame.id.len();
         if [

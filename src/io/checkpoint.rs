@@ -14,12 +14,13 @@
 //! The attribute `complete` is written last. Every dataset carries a
 //! `checksum` and the root attributes an `attributes_checksum`
 //! (`checksum.rs`), checked on reading: a damaged file is refused, never
-//! restarted from silently wrong numbers.
+//! restarted from silently wrong numbers. The datasets are the column
+//! table `COLUMNS` (`columns.rs`); the HDF5 work is `hdf5.rs`.
 
 use super::checksum;
-use super::snapshot::{create_file, rows_by_id, write_column, write_then_rename};
+use super::columns::{self, Column, Unit, ID, INTERNAL_ENERGY, KIND, ORIGIN, POSITION, VELOCITY};
+use super::hdf5::{create_file, f64_attr, open, quoted, u64_attr, write_then_rename};
 use super::text;
-use super::verify;
 use crate::domain::Domain;
 use crate::particles::{Kind, Particles};
 use nalgebra::SVector;
@@ -55,10 +56,27 @@ pub struct Restart<const D: usize> {
     pub clock: Clock,
 }
 
-/// Per-particle values in a checkpoint: kind, origin, mass, x, v, u, a, du/dt.
-const fn record_len<const D: usize>() -> usize {
-    5 + 3 * D
-}
+/// The particle mass.
+pub const MASS: Column = Column::scalar("mass", Unit::Reduced("reduced mass"));
+/// The acceleration of the last force evaluation (the first kick uses it).
+pub const ACCELERATION: Column = Column::vector("acceleration", Unit::Reduced("reduced acceleration"));
+/// du/dt of the last force evaluation.
+pub const ENERGY_RATE: Column = Column::scalar("energy_rate", Unit::Reduced("reduced energy per mass and time"));
+
+/// The checkpoint's column table: the datasets of `/particles`, in the
+/// order they are written. Checkpoints store no `unit` texts (format 2 has
+/// none): the units here document the columns.
+pub const COLUMNS: [Column; 9] = [
+    ID,
+    KIND,
+    ORIGIN,
+    MASS,
+    POSITION,
+    VELOCITY,
+    INTERNAL_ENERGY,
+    ACCELERATION,
+    ENERGY_RATE,
+];
 
 /// The part of a scene that must match between a checkpoint and its
 /// restart, as TOML text with the free sections removed.
@@ -122,15 +140,10 @@ fn write_file<const D: usize>(
     clock: &Clock,
     fingerprint: &str,
 ) -> hdf5::Result<()> {
-    let rows = rows_by_id(domain, p, record_len::<D>(), |i, rec| {
-        rec.push(p.kind[i] as u8 as f64);
-        rec.push(p.origin[i] as f64);
-        rec.push(p.mass[i]);
-        rec.extend_from_slice(p.position[i].as_slice());
-        rec.extend_from_slice(p.velocity[i].as_slice());
-        rec.push(p.internal_energy[i]);
-        rec.extend_from_slice(p.acceleration[i].as_slice());
-        rec.push(p.energy_rate[i]);
+    let rows = columns::rows_by_id(domain, p, &COLUMNS, |column, i, rec| {
+        if !columns::push_field(p, column.name, i, rec) {
+            unreachable!("the checkpoint column '{}' has no source", column.name);
+        }
     });
     domain
         .agree(rows.as_ref().map(|_| ()).map_err(String::clone))
@@ -152,34 +165,7 @@ fn write_file<const D: usize>(
         .create("box_max")?
         .write(&clock.box_max)?;
     let group = file.create_group("particles")?;
-    let (offset, n) = (rows.offset, rows.n_total);
-    write_column(domain, &group, "id", n, offset, &rows.ids(), 1)?;
-    let kind: Vec<u8> = rows.columns(0, 1).iter().map(|&k| k as u8).collect();
-    write_column(domain, &group, "kind", n, offset, &kind, 1)?;
-    let origin: Vec<i32> = rows.columns(1, 1).iter().map(|&o| o as i32).collect();
-    write_column(domain, &group, "origin", n, offset, &origin, 1)?;
-    write_column(domain, &group, "mass", n, offset, &rows.columns(2, 1), 1)?;
-    write_column(domain, &group, "position", n, offset, &rows.columns(3, D), D)?;
-    write_column(domain, &group, "velocity", n, offset, &rows.columns(3 + D, D), D)?;
-    write_column(
-        domain,
-        &group,
-        "internal_energy",
-        n,
-        offset,
-        &rows.columns(3 + 2 * D, 1),
-        1,
-    )?;
-    write_column(
-        domain,
-        &group,
-        "acceleration",
-        n,
-        offset,
-        &rows.columns(4 + 2 * D, D),
-        D,
-    )?;
-    write_column(domain, &group, "energy_rate", n, offset, &rows.columns(4 + 3 * D, 1), 1)?;
+    columns::write_table(domain, &group, &rows)?;
     file.new_attr::<u64>()
         .create("attributes_checksum")?
         .write_scalar(&clock_checksum(D as u64, clock, fingerprint))?;
@@ -210,16 +196,16 @@ pub fn read_checkpoint<const D: usize>(path: &Path, fingerprint: &str) -> Result
 /// The checkpoint's dimension, after its format and `complete` mark were checked.
 pub(crate) fn open_checked(path: &Path) -> Result<(hdf5::File, u64, bool), String> {
     let here = path.display();
-    let file = verify::open(path)?;
-    let format = verify::text_attr(&file, path, "format")
-        .map_err(|e| format!("{e}: not a dropmpi checkpoint (or a damaged one)"))?;
+    let file = open(path)?;
+    let format =
+        text::read(&file, path, "format").map_err(|e| format!("{e}: not a dropmpi checkpoint (or a damaged one)"))?;
     let checksums = match format.as_str() {
         FORMAT => true,
         FORMAT_1 => false,
         _ => {
             return Err(format!(
                 "{here}: not a dropmpi checkpoint (its format is {}, expected '{FORMAT}')",
-                verify::quoted(&format)
+                quoted(&format)
             ))
         }
     };
@@ -229,7 +215,7 @@ pub(crate) fn open_checked(path: &Path) -> Result<(hdf5::File, u64, bool), Strin
             "{here}: the checkpoint was not finished (no 'complete' mark): it was cut short"
         ));
     }
-    let dimension = verify::u64_attr(&file, path, "dimension")?;
+    let dimension = u64_attr(&file, path, "dimension")?;
     if dimension != 2 && dimension != 3 {
         return Err(format!("{here}: attribute 'dimension' is {dimension}, not 2 or 3"));
     }
@@ -246,12 +232,7 @@ pub(crate) fn read<const D: usize>(path: &Path, fingerprint: Option<&str>) -> Re
     if !checksums {
         log::warn!("{here}: an older checkpoint ('{FORMAT_1}') without checksums: its contents cannot be verified");
     }
-    let stored = verify::text_attr(&file, path, "scene")?;
-    let f64_attr = |name: &str| -> Result<f64, String> {
-        file.attr(name)
-            .and_then(|a| a.read_scalar::<f64>())
-            .map_err(|e| format!("{here}: attribute '{name}': {e}"))
-    };
+    let stored = text::read(&file, path, "scene")?;
     let corner = |name: &str| -> Result<Vec<f64>, String> {
         let v = file
             .attr(name)
@@ -267,14 +248,14 @@ pub(crate) fn read<const D: usize>(path: &Path, fingerprint: Option<&str>) -> Re
         }
     };
     let clock = Clock {
-        step: verify::u64_attr(&file, path, "step")?,
-        time: f64_attr("time")?,
-        dt: f64_attr("dt")?,
+        step: u64_attr(&file, path, "step")?,
+        time: f64_attr(&file, path, "time")?,
+        dt: f64_attr(&file, path, "dt")?,
         box_min: corner("box_min")?,
         box_max: corner("box_max")?,
     };
     if checksums {
-        let stored_sum = verify::u64_attr(&file, path, "attributes_checksum")?;
+        let stored_sum = u64_attr(&file, path, "attributes_checksum")?;
         if stored_sum != clock_checksum(dimension, &clock, &stored) {
             return Err(format!(
                 "{here}: the root attributes (step, time, dt, box, scene) do not match their checksum 'attributes_checksum': the file is damaged"
@@ -293,49 +274,21 @@ pub(crate) fn read<const D: usize>(path: &Path, fingerprint: Option<&str>) -> Re
             ));
         }
     }
-    let ids: Vec<u64> = verify::dataset(&file, path, "id", 1, checksums)?;
-    let n = ids.len();
-    if ids.iter().enumerate().any(|(k, &id)| id != k as u64) {
-        return Err(format!("{here}: the ids are not 0..{n} in row order"));
-    }
-    let kind: Vec<u8> = verify::dataset(&file, path, "kind", 1, checksums)?;
-    let origin: Vec<i32> = verify::dataset(&file, path, "origin", 1, checksums)?;
-    let mass: Vec<f64> = verify::dataset(&file, path, "mass", 1, checksums)?;
-    let position: Vec<f64> = verify::dataset(&file, path, "position", D, checksums)?;
-    let velocity: Vec<f64> = verify::dataset(&file, path, "velocity", D, checksums)?;
-    let energy: Vec<f64> = verify::dataset(&file, path, "internal_energy", 1, checksums)?;
-    let acceleration: Vec<f64> = verify::dataset(&file, path, "acceleration", D, checksums)?;
-    let energy_rate: Vec<f64> = verify::dataset(&file, path, "energy_rate", 1, checksums)?;
-    for (name, len, per) in [
-        ("kind", kind.len(), 1),
-        ("origin", origin.len(), 1),
-        ("mass", mass.len(), 1),
-        ("position", position.len(), D),
-        ("velocity", velocity.len(), D),
-        ("internal_energy", energy.len(), 1),
-        ("acceleration", acceleration.len(), D),
-        ("energy_rate", energy_rate.len(), 1),
-    ] {
-        if len != n * per {
-            return Err(format!(
-                "{here}: dataset particles/{name} has {} rows, the ids {n}",
-                len / per
-            ));
-        }
-    }
+    let mut table = columns::read_table(&file, path, &COLUMNS, D, checksums)?;
+    let n = table.rows();
+    let kind: Vec<u8> = table.take(&KIND);
+    let origin: Vec<i32> = table.take(&ORIGIN);
+    let mass: Vec<f64> = table.take(&MASS);
+    let position: Vec<f64> = table.take(&POSITION);
+    let velocity: Vec<f64> = table.take(&VELOCITY);
+    let energy: Vec<f64> = table.take(&INTERNAL_ENERGY);
+    let acceleration: Vec<f64> = table.take(&ACCELERATION);
+    let energy_rate: Vec<f64> = table.take(&ENERGY_RATE);
     let vector = |v: &[f64], i: usize| SVector::<f64, D>::from_column_slice(&v[i * D..(i + 1) * D]);
     let mut particles = Particles::<D>::default();
     for i in 0..n {
-        let k = match kind[i] {
-            0 => Kind::Fluid,
-            1 => Kind::Wall,
-            2 => Kind::Excluded,
-            other => {
-                return Err(format!(
-                    "{here}: particle {i} has kind {other} (0 fluid, 1 wall, 2 excluded)"
-                ))
-            }
-        };
+        let k = Kind::from_code(kind[i])
+            .ok_or_else(|| format!("{here}: particle {i} has kind {} ({})", kind[i], Kind::code_list()))?;
         particles.push(
             i as u64,
             k,
@@ -354,6 +307,65 @@ pub(crate) fn read<const D: usize>(path: &Path, fingerprint: Option<&str>) -> Re
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Three particles (fluid, wall, excluded) written to a checkpoint in
+    /// the temporary directory; its path and the particles.
+    fn three_particles(name: &str) -> (std::path::PathBuf, Particles<2>) {
+        let mut p = Particles::<2>::default();
+        for (k, kind) in Kind::ALL.into_iter().enumerate() {
+            let x = SVector::<f64, 2>::new(k as f64, -0.5 * k as f64);
+            p.push(k as u64, kind, k as i32 - 1, 1.25, x, -x, 0.5 + k as f64);
+            p.acceleration[k] = SVector::<f64, 2>::new(0.1, k as f64);
+            p.energy_rate[k] = -0.25 * k as f64;
+        }
+        let path = std::env::temp_dir().join(format!("dropmpi-{name}-{}.h5", std::process::id()));
+        let clock = Clock {
+            step: 7,
+            time: 0.07,
+            dt: 0.01,
+            box_min: vec![-1.0, -2.0],
+            box_max: vec![3.0, 4.0],
+        };
+        write_checkpoint(&Domain::serial(), &path, &p, &clock, "dimension = 2\n").unwrap();
+        (path, p)
+    }
+
+    #[test]
+    fn a_checkpoint_reads_back_every_column() {
+        let (path, p) = three_particles("columns");
+        let back = read_checkpoint::<2>(&path, "dimension = 2\n");
+        std::fs::remove_file(&path).unwrap();
+        let back = back.unwrap();
+        assert_eq!(back.clock.step, 7);
+        let q = back.particles;
+        assert_eq!((q.id, q.kind, q.origin, q.mass), (p.id, p.kind, p.origin, p.mass));
+        assert_eq!((q.position, q.velocity), (p.position, p.velocity));
+        assert_eq!((q.internal_energy, q.energy_rate), (p.internal_energy, p.energy_rate));
+        assert_eq!(q.acceleration, p.acceleration);
+    }
+
+    #[test]
+    fn an_unknown_kind_code_is_refused() {
+        let (path, _) = three_particles("kind");
+        {
+            // Kind code 7 with a matching checksum: only the code is wrong.
+            let file = hdf5::File::open_rw(&path).unwrap();
+            let ds = file.dataset("particles/kind").unwrap();
+            let codes = [0u8, 7, 1];
+            ds.write(&codes[..]).unwrap();
+            let sum = checksum::partial(&codes, 0);
+            ds.attr(checksum::ATTRIBUTE).unwrap().write_scalar(&sum).unwrap();
+        }
+        let result = read_checkpoint::<2>(&path, "dimension = 2\n").map(|_| ());
+        std::fs::remove_file(&path).unwrap();
+        assert_eq!(
+            result,
+            Err(format!(
+                "{}: particle 1 has kind 7 (0 fluid, 1 wall, 2 excluded)",
+                path.display()
+            ))
+        );
+    }
 
     #[test]
     fn fingerprints_ignore_the_free_sections() {

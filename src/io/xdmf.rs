@@ -8,23 +8,24 @@
 //! per-particle dataset of the snapshot is a node attribute. Times are the
 //! reduced times of the snapshots (the snapshot attributes carry the units).
 
+use super::columns::POSITION;
+use super::snapshot::COLUMNS;
 use std::path::Path;
 
-/// The per-particle datasets of a snapshot: (name, components, XDMF number
-/// type, bytes). Position is the geometry; the rest are attributes. This
-/// list must follow `snapshot::write_file`; the XDMF test checks them.
-fn datasets(dimension: usize) -> [(&'static str, usize, &'static str, usize); 9] {
-    [
-        ("position", dimension, "Float", 8),
-        ("velocity", dimension, "Float", 8),
-        ("density", 1, "Float", 8),
-        ("pressure", 1, "Float", 8),
-        ("temperature", 1, "Float", 8),
-        ("internal_energy", 1, "Float", 8),
-        ("id", 1, "UInt", 8),
-        ("kind", 1, "UChar", 1),
-        ("origin", 1, "Int", 4),
-    ]
+/// The per-particle datasets of a snapshot, from its column table
+/// (`snapshot::COLUMNS`): (name, components, XDMF number type, bytes).
+/// Position is the geometry and comes first, then the columns after it in
+/// the table, then those before it (id, kind, origin).
+fn datasets(dimension: usize) -> Vec<(&'static str, usize, &'static str, usize)> {
+    let at = COLUMNS.iter().position(|c| c == &POSITION).unwrap_or(0);
+    COLUMNS[at..]
+        .iter()
+        .chain(&COLUMNS[..at])
+        .map(|c| {
+            let (number, bytes) = c.element.xdmf();
+            (c.name, c.width.get(dimension), number, bytes)
+        })
+        .collect()
 }
 
 /// The `<Grid>` element of one snapshot file `h5_name` (relative to the
@@ -45,7 +46,7 @@ pub fn grid(h5_name: &str, n: usize, dimension: usize, time: f64, step: u64) -> 
     );
     let geometry = if dimension == 2 { "XY" } else { "XYZ" };
     for (name, width, number, bytes) in datasets(dimension) {
-        if name == "position" {
+        if name == POSITION.name {
             out += &format!(
                 "      <Geometry GeometryType=\"{geometry}\">\n        {}\n      </Geometry>\n",
                 item(name, width, number, bytes)
