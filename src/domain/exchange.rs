@@ -27,16 +27,16 @@ pub struct Decomposition {
     recv_counts: Vec<usize>,
 }
 
+/// A kind travels as its code (`Kind::code`, the table snapshots and
+/// checkpoints use too).
 fn kind_code(k: Kind) -> f64 {
-    k as u8 as f64
+    f64::from(k.code())
 }
 
+/// The kind of a record this code packed: a code outside the table would be
+/// a bug in the packing, never input.
 fn kind_of(code: f64) -> Kind {
-    match code as u8 {
-        0 => Kind::Fluid,
-        1 => Kind::Wall,
-        _ => Kind::Excluded,
-    }
+    Kind::from_code(code as u8).expect("exchange records carry a kind code from Kind::code")
 }
 
 /// Length of an owned particle's migration record.

@@ -76,13 +76,13 @@ impl<const D: usize> Physics<D> {
         let needs_long = scene.attraction.is_some() || caloric_density == CaloricDensity::Long;
         Self {
             eos,
-            heat_capacity: 0.5 * D as f64 * m.k,
+            heat_capacity: eos::heat_capacity(D, m.k),
             short: Lucy::new(m.h),
             long: needs_long.then(|| Lucy::new(m.h_long())),
             caloric_density,
             attraction: scene.attraction.as_ref().map(|_| Attraction { a: m.a }),
             viscosity: scene.viscosity.as_ref().map(|v| Viscosity {
-                shear: v.shear.unwrap_or_else(|| v.kinematic.unwrap_or(0.0) * rho_liquid),
+                shear: v.dynamic_shear(rho_liquid),
                 bulk: v.bulk,
             }),
             artificial_viscosity: scene
