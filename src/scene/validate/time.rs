@@ -36,7 +36,7 @@ pub(super) fn time_and_relax(time: &TimeStep, relax: Option<&Relax>) -> Result<(
     Ok(())
 }
 
-/// The run's time-step rule for this scene, as `run::build_physics` builds
+/// The run's time-step rule for this scene, as `Physics::from_scene` builds
 /// its physics: eta = max(shear, bulk), with the shear from
 /// `viscosity.shear` or `viscosity.kinematic` times the liquid's density.
 pub fn step_rule(scene: &Scene, rho_liquid: f64) -> StepRule {
@@ -182,7 +182,7 @@ mod tests {
     fn agrees<const D: usize>(scene: Scene) {
         let setup = validate(scene).expect("valid");
         let (scene, rho) = (&setup.scene, setup.rho_liquid);
-        let physics = crate::run::build_physics::<D>(scene, rho);
+        let physics = crate::physics::Physics::<D>::from_scene(scene, rho);
         let cfl = scene.time.cfl;
         assert_eq!(step_rule(scene, rho), StepRule::of(&physics, cfl));
         let initial = initial_extremes(scene, &physics.eos, rho);
