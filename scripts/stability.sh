@@ -11,7 +11,7 @@
 #   scripts/stability.sh scenes speed  some parts (scenes speed spinodal hot energy fuzz)
 #   REUSE=1 scripts/stability.sh       analyse existing runs again
 #
-# The short variants with asserted criteria are tests/stress.rs (in scripts/test.sh).
+# The short variants with asserted criteria are tests/run/stress.rs (in scripts/test.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/prelude.sh
@@ -110,11 +110,11 @@ part_energy() {
   run "energy/eight-dt0.01" 1 input/stress/eight-drops.toml --set time.dt_max=0.01 || true
 }
 
-# The fuzzing of tests/fuzz.rs and tests/files.rs, with the outcome counts
+# The fuzzing of tests/scene/fuzz.rs and tests/io/files.rs, with the outcome counts
 # they print (fixed seeds: the same counts on every run).
 part_fuzz() {
-  echo "stability: fuzz (cargo test --test fuzz --test files)" >&2
-  cargo test --release --locked --quiet --test fuzz --test files -- --nocapture --test-threads=1 \
+  echo "stability: fuzz (cargo test --test scene --test io -- fuzz:: files::)" >&2
+  cargo test --release --locked --quiet --test scene --test io -- fuzz:: files:: --nocapture --test-threads=1 \
     > "$root/fuzz.log" 2>&1 || { cat "$root/fuzz.log" >&2; exit 1; }
 }
 

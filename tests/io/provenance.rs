@@ -1,29 +1,12 @@
 //! Provenance (issue 11): a run writes `OUT/provenance.toml` (version,
 //! commit, ranks, threads, command, date, host), a restart rewrites it;
-//! `--version` names the commit; every snapshot carries the material
-//! (`mass`, `h`, `H`), the `version` and a `unit` text on every dataset,
-//! with the SI scales under `[units]`.
+//! every snapshot carries the material (`mass`, `h`, `H`), the `version`
+//! and a `unit` text on every dataset, with the SI scales under `[units]`.
+//! (`--version` naming the commit: tests/cli.)
 
-mod common;
-
-use common::{run_expecting, scene, snapshot_names, BIN};
 use std::path::Path;
-use std::process::Command;
 
-/// The commit the binary must report: `git rev-parse HEAD` of this tree
-/// (possibly with `-dirty`), or "unknown" outside git.
-fn commit_ok(commit: &str) -> bool {
-    let head = Command::new("git")
-        .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
-    match head {
-        Some(head) => commit == head || commit == format!("{head}-dirty"),
-        None => commit == "unknown",
-    }
-}
+use crate::support::{self, commit_ok, run_expecting, scene, snapshot_names, BIN};
 
 fn provenance(out: &Path) -> toml::Table {
     let text = std::fs::read_to_string(out.join("provenance.toml")).expect("provenance.toml");
@@ -47,7 +30,7 @@ fn f64_attr(loc: &hdf5::Location, name: &str) -> f64 {
 
 #[test]
 fn a_run_records_its_provenance_and_a_restart_rewrites_it() {
-    let out = common::scratch("provenance", "run").join("out");
+    let out = support::scratch("provenance", "run").join("out");
     let sets = [
         "run.steps=30",
         "checkpoint.every_steps=10",
@@ -96,18 +79,6 @@ fn a_run_records_its_provenance_and_a_restart_rewrites_it() {
     assert!(command.iter().any(|a| a.as_str() == Some("--restart")), "{command:?}");
 }
 
-#[test]
-fn version_names_the_commit() {
-    let out = Command::new(BIN).arg("--version").output().unwrap();
-    assert_eq!(out.status.code(), Some(0));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let line = stdout.trim();
-    let prefix = format!("dropmpi {} (commit ", env!("CARGO_PKG_VERSION"));
-    assert!(line.starts_with(&prefix) && line.ends_with(')'), "{line}");
-    let commit = &line[prefix.len()..line.len() - 1];
-    assert!(commit_ok(commit), "{line}");
-}
-
 /// Every snapshot dataset and its unit text without `[units]`.
 const REDUCED: [(&str, &str); 9] = [
     ("id", "none"),
@@ -124,7 +95,7 @@ const REDUCED: [(&str, &str); 9] = [
 /// The formation drop (h 2.5, default H = 2h), reduced and with `[units]`.
 #[test]
 fn snapshots_carry_the_material_version_and_units() {
-    let dir = common::scratch("provenance", "snapshots");
+    let dir = support::scratch("provenance", "snapshots");
     let short = ["run.steps=10", "output.snapshot_every=10"];
     let with_units = [
         "run.steps=10",
@@ -168,7 +139,7 @@ fn snapshots_carry_the_material_version_and_units() {
                 };
                 assert_eq!(unit, want, "{what}: particles/{dataset}");
             }
-            let verified = Command::new(BIN).arg("verify").arg(&path).output().unwrap();
+            let verified = support::dropmpi([Path::new("verify"), &path]);
             assert_eq!(
                 verified.status.code(),
                 Some(0),
@@ -191,10 +162,12 @@ fn delete_attr(loc: &hdf5::Location, name: &str) {
 /// `attributes_checksum` of step, time, dimension and units) still verifies.
 #[test]
 fn format_1_snapshots_still_verify() {
-    let out = common::scratch("provenance", "format1").join("out");
+    let out = support::scratch("provenance", "format1").join("out");
     run_expecting(1, &scene("formation.toml"), &["run.steps=10"], &out, &[], 0);
     let path = out.join("snapshots/snap_00000010.h5");
     {
+        // No process may start while the file is open for writing.
+        let _no_children = support::no_children();
         let file = hdf5::File::open_rw(&path).unwrap();
         for name in ["mass", "h", "H", "version", "format", "attributes_checksum"] {
             delete_attr(&file, name);
@@ -217,7 +190,7 @@ fn format_1_snapshots_still_verify() {
             .write_scalar(&dropmpi::io::checksum::partial(&words, 0))
             .unwrap();
     }
-    let verified = Command::new(BIN).arg("verify").arg(&path).output().unwrap();
+    let verified = support::dropmpi([Path::new("verify"), &path]);
     assert_eq!(
         String::from_utf8_lossy(&verified.stdout).trim(),
         format!("{}: ok: snapshot, 400 particles, step 10", path.display()),

@@ -3,30 +3,18 @@
 //! 2-core machine, which is slow but correct). Snapshots are compared with
 //! plain `h5diff` (global-id rows), diagnostics.csv byte for byte.
 //!
-//! Each case is a few hundred steps of a shipped scene, shortened by `--set`.
+//! Each case is a few hundred steps of a shipped scene, shortened by `--set`;
+//! the formation cases share one run per rank count (`formation`).
 
-mod common;
+#[path = "../support/mod.rs"]
+mod support;
 
-use common::{h5_same, run_expecting as run_with, snapshot_names};
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use support::{h5_same, run_expecting, scene, snapshot_names, Snapshot};
 
 fn scratch(name: &str) -> PathBuf {
-    common::scratch("parallel", name)
-}
-
-fn scene(name: &str) -> String {
-    common::scene(name)
-}
-
-/// Run the scene on `ranks` ranks into `out`; the run must end normally
-/// within the timeout (a hang fails the test).
-fn run_on(ranks: usize, scene: &str, sets: &[&str], out: &Path) {
-    run_with(ranks, scene, sets, out, &[], 0);
-}
-
-/// Run and require exit code `code`; returns stderr.
-fn run_expecting(ranks: usize, scene: &str, sets: &[&str], out: &Path, code: i32) -> String {
-    run_with(ranks, scene, sets, out, &[], code)
+    support::scratch("parallel", name)
 }
 
 /// Every file of `b` is bit for bit the file of `a`: the same snapshots,
@@ -50,27 +38,51 @@ fn assert_identical(a: &Path, b: &Path, label: &str) {
 fn check_contract(name: &str, scene_file: &str, sets: &[&str], ranks: &[usize]) -> PathBuf {
     let dir = scratch(name);
     let serial = dir.join("n1");
-    run_on(1, &scene(scene_file), sets, &serial);
+    run_expecting(1, &scene(scene_file), sets, &serial, &[], 0);
     for &k in ranks {
         let out = dir.join(format!("n{k}"));
-        run_on(k, &scene(scene_file), sets, &out);
+        run_expecting(k, &scene(scene_file), sets, &out, &[], 0);
         assert_identical(&serial, &out, &format!("{name}, 1 vs {k} ranks"));
     }
     serial
 }
 
+/// The formation block, flying at (3, 1) while it rounds, for 300 steps,
+/// with the slab faces moved every 10 steps and no skin (lists rebuilt and
+/// particles migrated every step): one run per rank count, made once per
+/// test binary and shared by the formation cases below.
+const FORMATION: &[&str] = &[
+    "run.steps=300",
+    "drop.0.velocity=[3.0,1.0]",
+    "decomposition.rebalance_every=10",
+    "decomposition.skin=0.0",
+    "output.snapshot_every=100",
+];
+
+/// The shared formation run on `ranks` ranks: its output directory and the
+/// root's report (logged at info level).
+fn formation(ranks: usize) -> &'static (PathBuf, String) {
+    static RUNS: [OnceLock<(PathBuf, String)>; 5] = [
+        OnceLock::new(),
+        OnceLock::new(),
+        OnceLock::new(),
+        OnceLock::new(),
+        OnceLock::new(),
+    ];
+    RUNS[ranks].get_or_init(|| {
+        let out = scratch(&format!("formation-n{ranks}")).join("out");
+        let mut cmd = support::command(ranks, &scene("formation.toml"), FORMATION, &out, &[]);
+        let report = support::assert_success(&support::output(cmd.env("RUST_LOG", "info")));
+        (out, report)
+    })
+}
+
 #[test]
 fn formation_is_identical_on_1_to_4_ranks() {
-    check_contract(
-        "formation",
-        "formation.toml",
-        &[
-            "run.steps=300",
-            "output.snapshot_every=100",
-            "decomposition.rebalance_every=50",
-        ],
-        &[2, 3, 4],
-    );
+    let serial = &formation(1).0;
+    for k in [2, 3, 4] {
+        assert_identical(serial, &formation(k).0, &format!("formation, 1 vs {k} ranks"));
+    }
 }
 
 /// Energy mode with heat conduction: the heat flux Q is a third exchange.
@@ -125,29 +137,20 @@ fn small_3d_impact_is_identical_on_1_to_4_ranks() {
 /// exactly once (the id column of the last snapshot is 0..N, each once).
 #[test]
 fn rebalancing_with_a_drop_crossing_every_slab_keeps_the_contract() {
-    let serial = check_contract(
-        "rebalance",
-        "formation.toml",
-        &[
-            "run.steps=240",
-            "drop.0.velocity=[3.0,0.0]",
-            "decomposition.rebalance_every=10",
-            "output.snapshot_every=80",
-        ],
-        &[2, 3, 4],
-    );
-    let last = snapshot_names(&serial).pop().unwrap();
-    for ranks in ["n2", "n3", "n4"] {
-        let path = serial.parent().unwrap().join(ranks).join("snapshots").join(&last);
-        let file = hdf5::File::open(&path).unwrap();
-        let ids = file.dataset("particles/id").unwrap().read_raw::<u64>().unwrap();
+    let serial = &formation(1).0;
+    let last = snapshot_names(serial).pop().unwrap();
+    for ranks in [2, 3, 4] {
+        let out = &formation(ranks).0;
+        assert_identical(serial, out, &format!("rebalance, 1 vs {ranks} ranks"));
+        let file = Snapshot::open(&out.join("snapshots").join(&last));
+        let ids = file.column::<u64>("id").to_vec();
         let expected: Vec<u64> = (0..400).collect();
-        assert_eq!(ids, expected, "{ranks}: the id column");
-        let x = file.dataset("particles/position").unwrap().read_2d::<f64>().unwrap();
+        assert_eq!(ids, expected, "{ranks} ranks: the id column");
+        let x = file.rows("position");
         let mean_x = x.column(0).sum() / 400.0;
-        // 240 steps of dt 0.01 at speed 3: the block moved about 7 units,
+        // 300 steps of dt 0.01 at speed 3: the block moved about 9 units,
         // across the faces that started at its middle.
-        assert!(mean_x > 5.0, "{ranks}: the drop moved to x = {mean_x}");
+        assert!(mean_x > 5.0, "{ranks} ranks: the drop moved to x = {mean_x}");
     }
 }
 
@@ -155,17 +158,14 @@ fn rebalancing_with_a_drop_crossing_every_slab_keeps_the_contract() {
 /// the contract holds there too.
 #[test]
 fn rebuild_every_step_keeps_the_contract() {
-    check_contract(
-        "noskin",
-        "formation.toml",
-        &[
-            "run.steps=100",
-            "drop.0.velocity=[2.0,1.0]",
-            "decomposition.skin=0.0",
-            "output.snapshot_every=50",
-        ],
-        &[3],
-    );
+    for ranks in [1, 3] {
+        let report = &formation(ranks).1;
+        assert!(
+            report.contains("neighbour lists rebuilt 300 times in 300 steps"),
+            "{ranks} rank(s): {report}"
+        );
+    }
+    assert_identical(&formation(1).0, &formation(3).0, "noskin, 1 vs 3 ranks");
 }
 
 /// A state that goes bad on some rank stops every rank at the same step with
@@ -184,14 +184,14 @@ fn a_failure_on_one_rank_stops_all_with_the_serial_message() {
             .replace(&dir.display().to_string(), "DIR")
     };
     let serial = dir.join("n1");
-    let expected = error_line(&run_expecting(1, &scene("formation.toml"), &sets, &serial, 3));
+    let expected = error_line(&run_expecting(1, &scene("formation.toml"), &sets, &serial, &[], 3));
     assert!(
         expected.contains("density") && expected.contains("last good state"),
         "{expected}"
     );
     for ranks in [2, 3] {
         let out = dir.join(format!("n{ranks}"));
-        let line = error_line(&run_expecting(ranks, &scene("formation.toml"), &sets, &out, 3));
+        let line = error_line(&run_expecting(ranks, &scene("formation.toml"), &sets, &out, &[], 3));
         assert_eq!(line, expected, "{ranks} ranks");
         assert_identical(&serial, &out, &format!("failure, 1 vs {ranks} ranks"));
     }

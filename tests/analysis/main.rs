@@ -1,22 +1,23 @@
-//! `dropmpi analyse` (src/analysis/) on synthetic runs the test writes itself,
+//! The analysis room: `dropmpi analyse` (src/analysis/) on synthetic runs the test writes itself,
 //! through the solver's own snapshot writer, each with a known answer:
 //! two separated clusters, a circular cap at a known angle on a wall, a
 //! hexagonal lattice against a random arrangement, and a drop that leaves
 //! the wall at a known time. Also the events on a plain series, and the
 //! behind-the-wall check against the wall the solver builds.
 
-mod common;
+#[path = "../support/mod.rs"]
+mod support;
 
 use dropmpi::analysis::events::{events, Sample};
 use dropmpi::analysis::{analyse_dir, Options, RunAnalysis};
 use dropmpi::domain::Domain;
 use dropmpi::io::snapshot::{write_snapshot, SnapshotMeta};
 use dropmpi::particles::{Kind, Particles};
-use dropmpi::run::build_physics;
 use dropmpi::scene::schema::Scene;
 use dropmpi::scene::wall::wall_particles;
 use nalgebra::SVector;
 use std::path::Path;
+use support::{solver, Lcg};
 
 type V2 = SVector<f64, 2>;
 
@@ -62,7 +63,7 @@ fn disk(centre: V2, radius: f64) -> Vec<V2> {
 
 /// A scene: the shipped impact (with its wall at y = 0) or formation (no wall).
 fn scene(name: &str) -> (String, Scene) {
-    let text = std::fs::read_to_string(common::scene(name)).unwrap();
+    let text = std::fs::read_to_string(support::scene(name)).unwrap();
     let scene = dropmpi::scene::parse(&text, &[]).unwrap();
     (text, scene)
 }
@@ -87,7 +88,7 @@ fn write_run(dir: &Path, scene_name: &str, frames: &[Frame], units: Option<(f64,
     let (text, scene) = scene(scene_name);
     std::fs::create_dir_all(dir.join("snapshots")).unwrap();
     std::fs::write(dir.join("scene.toml"), text).unwrap();
-    let physics = build_physics::<2>(&scene, RHO);
+    let physics = solver::physics::<2>(&scene, RHO);
     let domain = Domain::serial();
     let wall: Vec<V2> = scene.wall.as_ref().map(wall_particles::<2>).unwrap_or_default();
     for (step, f) in frames.iter().enumerate() {
@@ -121,7 +122,7 @@ fn analyse(dir: &Path) -> RunAnalysis {
 #[test]
 fn two_separated_drops_are_two_clusters() {
     let _serial = one_at_a_time();
-    let dir = common::scratch("analysis", "two");
+    let dir = support::scratch("analysis", "two");
     let mut fluid = disk(V2::new(-20.0, 0.0), 8.0);
     let small = disk(V2::new(20.0, 0.0), 5.0);
     let n_big = fluid.len();
@@ -151,7 +152,7 @@ fn two_separated_drops_are_two_clusters() {
     // A gap of one missing row does separate: two half-planes 2 spacings apart.
     let a0 = hex_spacing();
     let split = hex_points(V2::zeros(), 10.0, |x| x[0].abs() > 0.9 * a0);
-    let dir2 = common::scratch("analysis", "gap");
+    let dir2 = support::scratch("analysis", "gap");
     write_run(&dir2, "formation.toml", &[Frame::at_rest(0.0, split)], None);
     assert_eq!(analyse(&dir2).snapshots[0].clusters.len(), 2);
 }
@@ -170,7 +171,7 @@ fn cap(theta_deg: f64, radius: f64, y0: f64) -> Vec<V2> {
 fn a_cap_on_the_wall_has_its_angle() {
     let _serial = one_at_a_time();
     for theta in [60.0, 100.0, 140.0] {
-        let dir = common::scratch("analysis", &format!("cap{theta}"));
+        let dir = support::scratch("analysis", &format!("cap{theta}"));
         // The contact line just inside the wall's core range (1.0).
         write_run(&dir, "impact.toml", &[Frame::at_rest(0.0, cap(theta, 25.0, 0.9))], None);
         let a = analyse(&dir);
@@ -189,7 +190,7 @@ fn a_cap_on_the_wall_has_its_angle() {
         }
     }
     // A moving drop is not at rest: no static angle.
-    let dir = common::scratch("analysis", "cap-moving");
+    let dir = support::scratch("analysis", "cap-moving");
     let fluid = cap(100.0, 25.0, 0.9);
     let velocity = (0..fluid.len())
         .map(|k| V2::new(0.0, if k % 2 == 0 { 0.1 } else { -0.1 }))
@@ -240,7 +241,7 @@ fn a_spherical_cap_has_its_angle_in_3d() {
 #[test]
 fn hexagonal_order_tells_a_crystal_from_a_random_arrangement() {
     let _serial = one_at_a_time();
-    let dir = common::scratch("analysis", "hex");
+    let dir = support::scratch("analysis", "hex");
     write_run(
         &dir,
         "formation.toml",
@@ -252,13 +253,8 @@ fn hexagonal_order_tells_a_crystal_from_a_random_arrangement() {
     // Random positions at the same number density, from a fixed linear
     // congruential sequence (no random crate, the same every run).
     let n = disk(V2::zeros(), 15.0).len();
-    let mut state: u64 = 12345;
-    let mut uniform = || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = Lcg(12345);
+    let mut uniform = || rng.unit();
     let mut random = Vec::new();
     while random.len() < n {
         let x = V2::new(30.0 * uniform() - 15.0, 30.0 * uniform() - 15.0);
@@ -266,7 +262,7 @@ fn hexagonal_order_tells_a_crystal_from_a_random_arrangement() {
             random.push(x);
         }
     }
-    let dir = common::scratch("analysis", "random");
+    let dir = support::scratch("analysis", "random");
     write_run(&dir, "formation.toml", &[Frame::at_rest(0.0, random)], None);
     let liquid = analyse(&dir).order.psi6_median_first.unwrap();
     assert!(liquid < 0.5, "random arrangement: |psi6| {liquid}");
@@ -295,7 +291,7 @@ fn a_drop_that_leaves_the_wall_at_a_known_time() {
         .enumerate()
         .map(|(k, (&b, s))| Frame::at_rest(k as f64, drop_at(b, s)))
         .collect();
-    let dir = common::scratch("analysis", "lift");
+    let dir = support::scratch("analysis", "lift");
     // Units: 1 length = 0.15 mm, 1 time = 0.5 ms.
     write_run(&dir, "impact.toml", &frames, Some((1.5e-4, 5e-4)));
     let a = analyse(&dir);
@@ -334,7 +330,7 @@ fn the_thinnest_film_is_the_neck_between_the_rims() {
     let fluid = hex_points(V2::new(0.0, 0.9), 70.0, |x| {
         x[1] >= 0.9 - 1e-9 && (rim(x, -55.0) || rim(x, 48.0) || film(x) || neck(x))
     });
-    let dir = common::scratch("analysis", "film");
+    let dir = support::scratch("analysis", "film");
     write_run(&dir, "impact.toml", &[Frame::at_rest(0.0, fluid)], None);
     let a = analyse(&dir);
     assert_eq!(a.snapshots[0].clusters.len(), 1, "rims, film and neck are one drop");
@@ -391,7 +387,7 @@ fn behind_the_wall_is_the_wall_the_solver_builds() {
     fluid.push(V2::new(-5.0, 0.5 * (bottom_row + looser)));
     // Past the wall's end a particle may fall freely.
     fluid.push(V2::new(w.x[1] + 10.0, -50.0));
-    let dir = common::scratch("analysis", "behind");
+    let dir = support::scratch("analysis", "behind");
     write_run(&dir, "impact.toml", &[Frame::at_rest(0.0, fluid)], None);
     let a = analyse(&dir);
     assert_eq!(a.checks.behind_wall_max, 2);
@@ -402,17 +398,14 @@ fn behind_the_wall_is_the_wall_the_solver_builds() {
 #[test]
 fn the_command_line_reports_json_and_refuses_a_non_run() {
     let _serial = one_at_a_time();
-    let dir = common::scratch("analysis", "cli");
+    let dir = support::scratch("analysis", "cli");
     write_run(
         &dir,
         "impact.toml",
         &[Frame::at_rest(0.0, cap(100.0, 20.0, 0.9))],
         Some((1.5e-4, 5e-4)),
     );
-    let out = std::process::Command::new(common::BIN)
-        .args(["analyse", dir.to_str().unwrap(), "--json"])
-        .output()
-        .unwrap();
+    let out = support::dropmpi(["analyse", dir.to_str().unwrap(), "--json"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let main = &json["main_drop"];
@@ -433,11 +426,8 @@ fn the_command_line_reports_json_and_refuses_a_non_run() {
     assert!(json["fragments"]["count"].is_number() && json["fragments"]["max_mass_fraction"].is_number());
     assert!(json["order"]["psi6_median_first"].is_number() && json["order"].get("psi6_median_last").is_some());
     assert!((json["contact_angle_deg"].as_f64().unwrap() - 100.0).abs() < 3.0);
-    let empty = common::scratch("analysis", "empty");
-    let out = std::process::Command::new(common::BIN)
-        .args(["analyse", empty.to_str().unwrap()])
-        .output()
-        .unwrap();
+    let empty = support::scratch("analysis", "empty");
+    let out = support::dropmpi(["analyse", empty.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(

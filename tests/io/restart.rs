@@ -3,13 +3,13 @@
 //! on the same or another rank count, also when it was stopped by SIGTERM;
 //! a damaged checkpoint or one of another scene is refused with one line.
 
-mod common;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
-use common::{command, h5_same, run_expecting, scene, snapshot_names};
-use std::path::Path;
+use crate::support::{self, command, h5_same, run_expecting, scene, snapshot_names};
 
-fn scratch(name: &str) -> std::path::PathBuf {
-    common::scratch("restart", name)
+fn scratch(name: &str) -> PathBuf {
+    support::scratch("restart", name)
 }
 
 /// The coalescence scene, short: energy mode with heat conduction (u and
@@ -51,8 +51,27 @@ fn assert_same_end(a: &Path, b: &Path, from_step: u64, label: &str) {
 }
 
 fn checkpoint_step(out: &Path) -> u64 {
-    let file = hdf5::File::open(out.join("checkpoint.h5")).expect("checkpoint.h5 written");
-    file.attr("step").unwrap().read_scalar::<u64>().unwrap()
+    assert!(out.join("checkpoint.h5").exists(), "checkpoint.h5 written");
+    support::Snapshot::open(&out.join("checkpoint.h5")).attr::<u64>("step")
+}
+
+/// The first 150 steps of the short coalescence on `ranks` rank(s), run once
+/// per test binary (tests copy it before they continue it): a checkpoint at
+/// the first rebuild after step 100.
+fn first_part(ranks: usize) -> &'static Path {
+    static RUNS: [OnceLock<PathBuf>; 3] = [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+    RUNS[ranks].get_or_init(|| {
+        let out = scratch(&format!("first-n{ranks}")).join("out");
+        run_expecting(
+            ranks,
+            &scene("coalescence.toml"),
+            &with(COALESCENCE, &["run.steps=150"]),
+            &out,
+            &[],
+            0,
+        );
+        out
+    })
 }
 
 /// 300 steps straight against 150 steps (checkpoint at the first rebuild
@@ -72,14 +91,7 @@ fn restart_continues_bit_for_bit_on_any_rank_count() {
     );
     for (first, second) in [(2, 2), (2, 1), (1, 3)] {
         let out = dir.join(format!("n{first}-n{second}"));
-        run_expecting(
-            first,
-            &scene("coalescence.toml"),
-            &with(COALESCENCE, &["run.steps=150"]),
-            &out,
-            &[],
-            0,
-        );
+        support::copy_dir(first_part(first), &out);
         let at = checkpoint_step(&out);
         assert!((100..150).contains(&at), "checkpoint at step {at}");
         let ckpt = out.join("checkpoint.h5").display().to_string();
@@ -113,10 +125,9 @@ fn sigterm_writes_a_checkpoint_and_the_restart_ends_the_same() {
     let straight = dir.join("straight");
     run_expecting(2, &scene("coalescence.toml"), &sets, &straight, &[], 0);
     let stopped = dir.join("stopped");
-    let mut child = command(2, &scene("coalescence.toml"), &sets, &stopped, &[])
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("mpirun");
+    let mut child = support::spawn(
+        command(2, &scene("coalescence.toml"), &sets, &stopped, &[]).stderr(std::process::Stdio::null()),
+    );
     // Wait until the time loop runs (the first diagnostics rows are out),
     // then signal the whole job the way a batch system does.
     let csv = stopped.join("diagnostics.csv");
@@ -167,7 +178,7 @@ fn rank_pids(out: &Path) -> Vec<i32> {
             .split(|&b| b == 0)
             .map(|a| String::from_utf8_lossy(a).into_owned())
             .collect();
-        if args.first().is_some_and(|a| a == common::BIN) && args.iter().any(|a| a == &needle) {
+        if args.first().is_some_and(|a| a == support::BIN) && args.iter().any(|a| a == &needle) {
             pids.push(pid);
         }
     }
@@ -179,15 +190,7 @@ fn rank_pids(out: &Path) -> Vec<i32> {
 #[test]
 fn bad_checkpoints_are_refused_with_a_clear_error() {
     let dir = scratch("bad");
-    let out = dir.join("run");
-    run_expecting(
-        1,
-        &scene("coalescence.toml"),
-        &with(COALESCENCE, &["run.steps=150"]),
-        &out,
-        &[],
-        0,
-    );
+    let out = first_part(1);
     let good = out.join("checkpoint.h5");
     let bytes = std::fs::read(&good).unwrap();
     let cut = dir.join("cut.h5");

@@ -7,14 +7,13 @@
 //! (unused bytes of the file). Offsets are chosen by proptest with a fixed
 //! seed, so every run tries the same files.
 
-mod common;
-
-use common::{run_expecting, scene, BIN};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestCaseError, TestRunner};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
+
+use crate::support::{self, run_expecting, scene};
 
 /// A short formation run: a snapshot at step 30 and a checkpoint.
 const SETS: &[&str] = &[
@@ -33,7 +32,7 @@ struct Files {
 fn files() -> &'static Files {
     static FILES: OnceLock<Files> = OnceLock::new();
     FILES.get_or_init(|| {
-        let dir = common::scratch("files", "run");
+        let dir = support::scratch("files", "run");
         let out = dir.join("out");
         run_expecting(1, &scene("formation.toml"), SETS, &out, &[], 0);
         Files {
@@ -46,12 +45,7 @@ fn files() -> &'static Files {
 
 /// `dropmpi verify FILE` (no mpirun: a singleton MPI process).
 fn verify(file: &Path) -> std::process::Output {
-    Command::new(BIN)
-        .arg("verify")
-        .arg(file)
-        .env("RUST_LOG", "warn")
-        .output()
-        .expect("dropmpi")
+    support::dropmpi([Path::new("verify"), file])
 }
 
 /// Exit 2, one `error: FILE: ...` line, no panic, no HDF5 error stack.
@@ -81,14 +75,11 @@ fn assert_one_clear_error(output: &std::process::Output, file: &Path, what: &str
 #[test]
 fn whole_files_verify_on_any_rank_count() {
     let f = files();
-    for ranks in ["1", "2"] {
-        let out = Command::new("timeout")
-            .args(["120", "mpirun", "-n", ranks, BIN, "verify"])
-            .arg(&f.checkpoint)
-            .arg(&f.snapshot)
-            .env("RUST_LOG", "warn")
-            .output()
-            .unwrap();
+    for ranks in [1, 2] {
+        let out = support::output(&mut support::mpirun(
+            ranks,
+            [Path::new("verify"), &f.checkpoint, &f.snapshot],
+        ));
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert_eq!(
             out.status.code(),
@@ -109,12 +100,7 @@ fn whole_files_verify_on_any_rank_count() {
     }
     // One bad file among good ones: its line, exit 2, the others still ok.
     let missing = f.dir.join("missing.h5");
-    let out = Command::new(BIN)
-        .arg("verify")
-        .arg(&f.snapshot)
-        .arg(&missing)
-        .output()
-        .unwrap();
+    let out = support::dropmpi([Path::new("verify"), &f.snapshot, &missing]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stdout).contains(": ok: snapshot"));
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -212,16 +198,6 @@ fn apply(bytes: &[u8], regions: &[(String, u64, u64)], d: &Damage) -> (Vec<u8>, 
     }
 }
 
-/// `h5diff a b` finds no difference (data and attributes).
-fn h5diff_same(a: &Path, b: &Path) -> bool {
-    Command::new("h5diff")
-        .arg(a)
-        .arg(b)
-        .output()
-        .map(|o| o.status.code() == Some(0))
-        .unwrap_or(false)
-}
-
 #[test]
 fn damaged_files_are_refused_with_one_clear_line() {
     let f = files();
@@ -255,7 +231,7 @@ fn damaged_files_are_refused_with_one_clear_line() {
                     String::from_utf8_lossy(&verified.stdout)
                 );
                 prop_assert!(
-                    h5diff_same(original, &damaged),
+                    support::h5_same(original, &damaged).is_ok(),
                     "{what}: verify passed, but h5diff sees a change"
                 );
                 *outcomes
@@ -283,18 +259,13 @@ fn damaged_files_are_refused_with_one_clear_line() {
             if label == "checkpoint" {
                 let target = f.dir.join("restart-out");
                 let _ = std::fs::remove_dir_all(&target);
-                let restarted = Command::new(BIN)
-                    .arg(scene("formation.toml"))
-                    .args(SETS.iter().flat_map(|s| ["--set", s]))
-                    .arg("--set")
-                    .arg("run.steps=40")
-                    .arg("--output")
-                    .arg(&target)
-                    .arg("--restart")
-                    .arg(&damaged)
-                    .env("RUST_LOG", "warn")
-                    .output()
-                    .unwrap();
+                let mut args: Vec<std::ffi::OsString> = vec![scene("formation.toml").into()];
+                for s in SETS.iter().chain(&["run.steps=40"]) {
+                    args.extend(["--set".into(), s.into()]);
+                }
+                args.extend(["--output".into(), target.clone().into()]);
+                args.extend(["--restart".into(), damaged.clone().into()]);
+                let restarted = support::dropmpi(&args);
                 assert_one_clear_error(&restarted, &damaged, &format!("--restart, {what}"))?;
                 prop_assert!(!target.exists(), "{what}: --restart wrote {}", target.display());
             }
@@ -340,11 +311,7 @@ fn files_use_checksummed_metadata_and_fixed_length_text() {
     let f = files();
     for file in [&f.checkpoint, &f.snapshot] {
         let dump = |flag: &str| {
-            let out = Command::new("h5dump")
-                .arg(flag)
-                .arg(file)
-                .output()
-                .expect("h5dump (hdf5-tools)");
+            let out = support::output(Command::new("h5dump").arg(flag).arg(file));
             String::from_utf8_lossy(&out.stdout).into_owned()
         };
         assert!(dump("-B").contains("SUPERBLOCK_VERSION 2"), "{}", file.display());

@@ -16,13 +16,13 @@
 //! The runs here are the short variants (`--set run.steps=...`); the full
 //! scenes, and the limits behind them, are run by scripts/stability.sh.
 //! `STRESS_LONG=1 scripts/test.sh` runs the long scene to its 10^5 steps.
+//! With `support::RELAX_CACHE` on, each distinct drop is relaxed once per
+//! test binary (the impacts share their D 39.6 drop).
 
-mod common;
-
-use common::{run_expecting, scene, scratch};
 use dropmpi::analysis::{analyse_dir, Options};
-use dropmpi::io::csv::read_columns;
 use std::path::Path;
+
+use crate::support::{self, run_expecting, scene, scratch, solver};
 
 /// How a stress run must end.
 #[derive(Clone, Copy, Debug)]
@@ -109,8 +109,9 @@ fn stress(name: &str, case: &Case) -> (std::path::PathBuf, std::path::PathBuf, S
     let scene_file = scene(&format!("stress/{}", case.scene));
     let one = scratch("stress", &format!("{name}-1"));
     let two = scratch("stress", &format!("{name}-2"));
-    let err1 = run_expecting(1, &scene_file, case.sets, &one, &[], code);
-    let err2 = run_expecting(2, &scene_file, case.sets, &two, &[], code);
+    let sets = support::whole_run_sets(&scene_file, case.sets);
+    let err1 = run_expecting(1, &scene_file, &sets, &one, &[], code);
+    let err2 = run_expecting(2, &scene_file, &sets, &two, &[], code);
     let line1 = check_run(case, 1, &one, &err1);
     let line2 = check_run(case, 2, &two, &err2);
     assert_eq!(line1, line2, "{name}: the error differs between 1 and 2 ranks");
@@ -149,7 +150,7 @@ fn impact_at_2_m_s_stops_at_the_density_pole() {
 
 #[test]
 fn contact_speed_limit_interpolates_the_measured_table() {
-    use dropmpi::run::{contact_speed_limit, CONTACT_SPEED_LIMITS};
+    use solver::{contact_speed_limit, CONTACT_SPEED_LIMITS};
     let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
     for (d, u) in CONTACT_SPEED_LIMITS {
         assert!(
@@ -231,7 +232,7 @@ fn drop_hitting_the_wall_at_the_domain_edge_is_excluded_not_lost() {
     };
     let dirs = stress("wall-edge", &case);
     // The film does leave the box on that side (else this tests nothing).
-    let d = read_columns(&dirs.0.join("diagnostics.csv")).unwrap();
+    let d = support::diagnostics(&dirs.0);
     let excluded = *d["n_excluded"].last().unwrap();
     assert!(excluded > 0.0, "no particle left the box");
     clean(dirs);
@@ -333,7 +334,7 @@ fn adaptive_dt_started_at_twice_the_stable_step_adapts() {
     let dirs = stress("adaptive-2x", &case);
     // The scene asks for dt 0.115, twice the limit 0.0575 of its initial
     // state: the very first step must already be at or below the limit.
-    let d = read_columns(&dirs.0.join("diagnostics.csv")).unwrap();
+    let d = support::diagnostics(&dirs.0);
     assert!(d["dt"][0] <= 0.0575, "first dt {} not adapted", d["dt"][0]);
     assert!(d["dt"].iter().all(|&dt| dt <= 0.0575), "a later dt above the limit");
     clean(dirs);

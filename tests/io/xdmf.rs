@@ -1,10 +1,9 @@
 //! The XDMF sidecars open in ParaView only if every DataItem names a dataset
 //! that exists with the stated shape and number type: parse them and check.
 
-mod common;
-
-use common::{run_expecting, scene, snapshot_names};
 use std::path::Path;
+
+use crate::support::{self, run_expecting, scene, snapshot_names};
 
 /// (dimensions, number type, precision, file, dataset) of every DataItem.
 fn data_items(xml: &str) -> Vec<(Vec<usize>, String, usize, String, String)> {
@@ -64,7 +63,7 @@ fn every_dataset_the_xdmf_names_exists_with_its_shape_and_type() {
         ("3d", "impact3d.toml", &small_3d),
     ];
     for (name, file, sets) in cases {
-        let out = common::scratch("xdmf", name).join("out");
+        let out = support::scratch("xdmf", name).join("out");
         run_expecting(2, &scene(file), sets, &out, &[], 0);
         let snaps = out.join("snapshots");
         let h5: Vec<String> = snapshot_names(&out)

@@ -12,23 +12,24 @@
 //!
 //! Fixed seeds and case counts, no persistence files: every run of this
 //! binary tries the same cases. Each test prints how its cases ended
-//! (`cargo test --release --test fuzz -- --nocapture`).
+//! (`cargo test --release --test scene fuzz:: -- --nocapture`).
 
 // As in the library: `!(x > 0.0)` is also true for NaN, on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use dropmpi::domain::Domain;
 use dropmpi::physics::eos::VdwEos;
-use dropmpi::run::{self, RunError};
 use dropmpi::scene::schema::Scene;
 use dropmpi::scene::{self, validate};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestCaseError, TestRunner};
 use std::collections::BTreeMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::path::PathBuf;
 use std::sync::{Mutex, Once};
 use std::time::{Duration, Instant};
+
+use crate::support;
+use crate::support::solver::{self, RunError, RunSummary};
 
 // ---------------------------------------------------------------------------
 // harness: fixed seeds, outcome counts, a watchdog against hangs
@@ -112,15 +113,8 @@ impl Tally {
     }
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dropmpi-fuzz-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 /// The first word of a run's outcome.
-fn outcome_of(result: &Result<run::RunSummary, RunError>) -> String {
+fn outcome_of(result: &Result<RunSummary, RunError>) -> String {
     match result {
         Ok(_) => "ran: finished".into(),
         Err(RunError::Unstable(m)) => {
@@ -540,7 +534,7 @@ fn valid_scenes_run_without_a_panic() {
     let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     start_watchdog();
     let tally = Tally::default();
-    let dir = scratch("valid");
+    let dir = support::scratch("fuzz", "valid");
     let started = Instant::now();
     let mut runner = runner(128, 0x6675_7a7a_0001);
     let result = runner.run(&spec(), |spec| {
@@ -550,10 +544,10 @@ fn valid_scenes_run_without_a_panic() {
         let setup = scene::parse(&text, &[])
             .and_then(validate::validate)
             .map_err(|e| TestCaseError::fail(format!("a generated scene is refused: {e}\n{context}")))?;
-        let n = no_panic(&context, || run::check_initial_state(&setup))?;
+        let n = no_panic(&context, || solver::check_initial_state(&setup))?;
         let out = dir.join("run");
         let _ = std::fs::remove_dir_all(&out);
-        let result = no_panic(&context, || run::run_scene(&setup, &Domain::serial(), &out, None))?;
+        let result = no_panic(&context, || solver::run_scene(&setup, &Domain::serial(), &out, None))?;
         let label = format!("{}D {}", spec.dimension, outcome_of(&result));
         if let (Err(RunError::Scene(e)), Ok(_)) = (&result, &n) {
             // The run's checks beyond `check` (initial density, domain box).
@@ -1000,7 +994,7 @@ fn invalid_scenes_are_refused_without_a_panic() {
     let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     start_watchdog();
     let tally = Tally::default();
-    let dir = scratch("invalid");
+    let dir = support::scratch("fuzz", "invalid");
     let started = Instant::now();
     let mut runner = runner(2500, 0x6675_7a7a_0002);
     let result = runner.run(&(spec(), mutation()), |(spec, m)| {
@@ -1055,7 +1049,7 @@ fn invalid_scenes_are_refused_without_a_panic() {
             tally.add("accepted by validate, large: not built");
             return Ok(());
         }
-        let checked = no_panic(&context, || run::check_initial_state(&setup))?;
+        let checked = no_panic(&context, || solver::check_initial_state(&setup))?;
         let summary = match checked {
             Ok(s) => s,
             Err(e) => {
@@ -1082,7 +1076,7 @@ fn invalid_scenes_are_refused_without_a_panic() {
         }
         let out = dir.join("run");
         let _ = std::fs::remove_dir_all(&out);
-        let result = no_panic(&context, || run::run_scene(&short, &Domain::serial(), &out, None))?;
+        let result = no_panic(&context, || solver::run_scene(&short, &Domain::serial(), &out, None))?;
         if let Err(RunError::Io(e)) = &result {
             return Err(TestCaseError::fail(format!("output error: {e}\n{context}")));
         }

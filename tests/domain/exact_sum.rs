@@ -3,28 +3,15 @@
 
 use dropmpi::exact_sum::{exact_sum, ExactSum};
 
-/// A small deterministic generator (no external crates).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> u64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        self.0 >> 11
-    }
-    fn unit(&mut self) -> f64 {
-        self.next() as f64 / (1u64 << 53) as f64
-    }
-}
+use crate::support::Lcg;
 
 /// Values over 40 decades, both signs, plus subnormals and exact cancellations.
 fn nasty_values(n: usize, seed: u64) -> Vec<f64> {
     let mut rng = Lcg(seed);
     let mut v = Vec::with_capacity(n + 4);
     for _ in 0..n {
-        let sign = if rng.next().is_multiple_of(2) { 1.0 } else { -1.0 };
-        let decade = (rng.next() % 40) as i32 - 20;
+        let sign = if rng.next_53().is_multiple_of(2) { 1.0 } else { -1.0 };
+        let decade = (rng.next_53() % 40) as i32 - 20;
         v.push(sign * rng.unit() * 10f64.powi(decade));
     }
     v.extend([1e300, -1e300, 5e-324, -2.5e-320]);
@@ -47,7 +34,7 @@ fn integers_sum_exactly() {
     // Integer-valued terms: the exact sum is known in i128.
     let mut rng = Lcg(7);
     let terms: Vec<i64> = (0..20000)
-        .map(|_| (rng.next() % (1 << 52)) as i64 - (1 << 51))
+        .map(|_| (rng.next_53() % (1 << 52)) as i64 - (1 << 51))
         .collect();
     let exact: i128 = terms.iter().map(|&t| t as i128).sum();
     let got = exact_sum(terms.iter().map(|&t| t as f64));
@@ -63,7 +50,7 @@ fn order_and_split_do_not_change_the_bits() {
     let mut shuffled = values.clone();
     let mut rng = Lcg(3);
     for k in (1..shuffled.len()).rev() {
-        let j = (rng.next() % (k as u64 + 1)) as usize;
+        let j = (rng.next_53() % (k as u64 + 1)) as usize;
         shuffled.swap(k, j);
     }
     let permuted = exact_sum(shuffled.iter().copied());
@@ -112,4 +99,29 @@ fn order_and_split_do_not_change_the_bits() {
         (reference - s).abs() <= 2.0 * f64::EPSILON * s.abs(),
         "{reference} vs {s}"
     );
+}
+
+#[test]
+fn extremes_and_non_finite_terms() {
+    // No intermediate overflow: MAX + MAX - MAX is MAX (naively, infinity).
+    assert_eq!(exact_sum([f64::MAX, f64::MAX, -f64::MAX]), f64::MAX);
+    // An exact sum beyond the range rounds to infinity, once, at the end.
+    assert_eq!(exact_sum([f64::MAX, f64::MAX]), f64::INFINITY);
+    // Three of the smallest subnormal: exactly 3 x 2^-1074.
+    assert_eq!(exact_sum([5e-324; 3]), 1.5e-323);
+    // A zero sum is +0, whatever the signs of the zeros.
+    assert_eq!(exact_sum([-0.0, -0.0]).to_bits(), 0.0f64.to_bits());
+    assert_eq!(exact_sum([-1.5, 1.5]).to_bits(), 0.0f64.to_bits());
+    // An infinity makes the sum NaN (not +-inf), and merging carries that.
+    assert!(exact_sum([f64::INFINITY, 1.0]).is_nan());
+    assert!(exact_sum([f64::INFINITY, f64::NEG_INFINITY]).is_nan());
+    let mut bad = ExactSum::new();
+    bad.add(f64::NAN);
+    let mut good = ExactSum::new();
+    good.add(1.0);
+    good.merge(&bad);
+    assert!(good.value().is_nan());
+    let (limbs, non_finite) = good.to_parts();
+    assert!(non_finite);
+    assert!(ExactSum::from_parts(&limbs, true).value().is_nan());
 }

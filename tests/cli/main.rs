@@ -1,0 +1,213 @@
+//! The command-line room (src/main.rs): bad input gets one clear line and
+//! exit 2 with no output written; `--set` overrides; `check` refuses the
+//! paper's wall with its barrier; an I/O error on one of two ranks ends the
+//! job; `--version` names the commit. (Whole runs: tests/run; one rank
+//! against several: tests/parallel.)
+
+#[path = "../support/mod.rs"]
+mod support;
+
+use std::path::Path;
+use std::process::Output;
+use support::{scene_text, DROP};
+
+/// A fresh scratch directory for one test.
+fn scratch(name: &str) -> std::path::PathBuf {
+    support::scratch("cli", name)
+}
+
+fn run(args: &[&str]) -> Output {
+    support::dropmpi(args)
+}
+
+/// Write a scene, run `dropmpi` on it, and check the bad-input contract:
+/// exit 2, exactly one stderr line naming the file, the key and what is
+/// allowed, and no output directory.
+fn expect_bad(name: &str, body: &str, key: &str, extra_args: &[&str]) -> String {
+    let dir = scratch(name);
+    let out = dir.join("out");
+    let file = dir.join("scene.toml");
+    std::fs::write(&file, scene_text(&out, body)).unwrap();
+    let mut args = vec![file.to_str().unwrap()];
+    args.extend_from_slice(extra_args);
+    let result = run(&args);
+    let stderr = String::from_utf8_lossy(&result.stderr).to_string();
+    assert_eq!(result.status.code(), Some(2), "{name}: exit code; stderr: {stderr}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{name}: one line expected, got {lines:?}");
+    let line = lines[0];
+    assert!(line.starts_with("error: "), "{name}: {line}");
+    assert!(line.contains(file.to_str().unwrap()), "{name}: file missing in {line}");
+    assert!(
+        line.contains(&format!(": {key}: ")),
+        "{name}: key {key} missing in {line}"
+    );
+    assert!(line.contains("allowed: "), "{name}: allowed missing in {line}");
+    assert!(!out.exists(), "{name}: output was written");
+    line.to_string()
+}
+
+#[test]
+fn unknown_key() {
+    let line = expect_bad(
+        "unknown",
+        &format!("[material]\nsmoothing = 2.0\n{DROP}"),
+        "material.smoothing",
+        &[],
+    );
+    assert!(line.contains("unknown field"), "{line}");
+}
+
+#[test]
+fn wrong_type() {
+    let line = expect_bad("type", &format!("[material]\nh = \"big\"\n{DROP}"), "material.h", &[]);
+    assert!(line.contains("invalid type"), "{line}");
+}
+
+#[test]
+fn missing_file() {
+    let result = run(&["/nonexistent/scene.toml"]);
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(2));
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("/nonexistent/scene.toml: (file): cannot read the scene"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn empty_scene() {
+    let dir = scratch("empty");
+    let file = dir.join("empty.toml");
+    std::fs::write(&file, "\n  \n").unwrap();
+    let result = run(&[file.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(2));
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("(scene): the scene is empty"), "{stderr}");
+}
+
+#[test]
+fn no_drops() {
+    expect_bad("nodrops", "[attraction]\n", "drop", &[]);
+}
+
+#[test]
+fn long_smoothing_length_not_above_h() {
+    let line = expect_bad(
+        "hlong",
+        &format!("[material]\nh = 2.5\nh_long = 2.5\n{DROP}"),
+        "material.h_long",
+        &[],
+    );
+    assert!(line.contains("H = 2.5 is not larger than h = 2.5"), "{line}");
+}
+
+#[test]
+fn temperature_above_critical() {
+    let line = expect_bad(
+        "tc",
+        &format!("[material]\ntemperature = 1.2\n{DROP}"),
+        "material.temperature",
+        &[],
+    );
+    assert!(line.contains("1.18519"), "{line}");
+}
+
+#[test]
+fn spacing_outside_liquid_window() {
+    let body = DROP.replace("n = [6, 6]", "n = [6, 6]\nspacing = 0.9");
+    let line = expect_bad("spacing", &body, "drop.0.spacing", &[]);
+    // The window at T 0.4, h 2.5: spinodal side 0.822 (docs/model.md §22).
+    assert!(line.contains("< spacing < 0.82"), "{line}");
+}
+
+#[test]
+fn drop_overlapping_wall() {
+    let body = format!("{DROP}[wall]\ny = 0.0\nx = [-10.0, 10.0]\nstrength = 15.0\n");
+    let line = expect_bad("overlap", &body, "drop.0.center", &[]);
+    assert!(line.contains("overlaps the wall"), "{line}");
+}
+
+#[test]
+fn fixed_dt_above_stability_limit() {
+    let body = format!("[time]\nmode = \"fixed\"\ndt = 0.5\n{DROP}");
+    let line = expect_bad("dt", &body, "time.dt", &[]);
+    assert!(line.contains("above the stability limit"), "{line}");
+}
+
+#[test]
+fn negative_viscosity() {
+    let body = format!("{DROP}[viscosity]\nshear = -0.1\n");
+    let line = expect_bad("visc", &body, "viscosity.shear", &[]);
+    assert!(line.contains("-0.1 is negative"), "{line}");
+}
+
+#[test]
+fn bad_override() {
+    expect_bad("override", DROP, "--set", &["--set", "drop.7.n=[2,2]"]);
+}
+
+#[test]
+fn override_changes_a_value() {
+    let dir = scratch("override-ok");
+    let out = dir.join("out");
+    let file = dir.join("scene.toml");
+    std::fs::write(&file, scene_text(&out, DROP)).unwrap();
+    let result = run(&[
+        file.to_str().unwrap(),
+        "--set",
+        "run.steps=3",
+        "--set",
+        "drop.0.velocity=[0.5,0.0]",
+    ]);
+    assert_eq!(
+        result.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let resolved = std::fs::read_to_string(out.join("scene.toml")).unwrap();
+    assert!(resolved.contains("steps = 3"), "{resolved}");
+    assert!(resolved.contains("velocity = [0.5, 0.0]"), "{resolved}");
+    assert!(out.join("snapshots/snap_00000003.h5").exists());
+}
+
+#[test]
+fn paper_wall_is_refused_with_its_barrier() {
+    let result = run(&["check", &support::scene("impact-paper.toml")]);
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(2), "{stderr}");
+    // docs/model.md §24: barrier 1.46 per particle against 0.5 U^2 = 2.05 (plus the fall).
+    assert!(stderr.contains("barrier 1.456"), "{stderr}");
+    assert!(stderr.contains("kinetic energy per particle 2.1"), "{stderr}");
+}
+
+/// An I/O error on one rank ends the whole job with a non-zero exit, never a
+/// hang (`timeout` turns a hang into exit 124, which fails the test).
+#[test]
+fn io_error_with_two_ranks_ends_the_job() {
+    let result = support::output(&mut support::command(
+        2,
+        &support::scene("formation.toml"),
+        &["run.steps=5"],
+        Path::new("/proc/dropmpi-cannot-write-here"),
+        &[],
+    ));
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("cannot create"), "{stderr}");
+}
+
+#[test]
+fn version_names_the_commit() {
+    let out = run(&["--version"]);
+    assert_eq!(out.status.code(), Some(0));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line = stdout.trim();
+    let prefix = format!("dropmpi {} (commit ", env!("CARGO_PKG_VERSION"));
+    assert!(line.starts_with(&prefix) && line.ends_with(')'), "{line}");
+    let commit = &line[prefix.len()..line.len() - 1];
+    assert!(support::commit_ok(commit), "{line}");
+}

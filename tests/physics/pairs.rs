@@ -1,0 +1,104 @@
+//! The pair terms are antisymmetric bit for bit (force on i from j is minus
+//! the force on j from i), so the momentum sum cancels to round-off.
+
+use dropmpi::kernel::Lucy;
+use dropmpi::physics::artificial_viscosity::ArtificialViscosity;
+use dropmpi::physics::attraction::Attraction;
+use dropmpi::physics::core::HooverCore;
+use dropmpi::physics::pressure::{isotropic_pair, tensor_pair};
+use nalgebra::{SMatrix, SVector};
+
+use crate::support::Lcg;
+
+fn bits<const D: usize>(v: &SVector<f64, D>) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+fn pair_antisymmetry<const D: usize>(seed: u64) {
+    let mut rng = Lcg::new(seed);
+    let short = Lucy::<D>::new(2.5);
+    let long = Lucy::<D>::new(5.0);
+    let attraction = Attraction { a: 2.0 };
+    let core = HooverCore {
+        strength: 1.5,
+        range: 0.7,
+    };
+    let av = ArtificialViscosity { beta: 1.0 };
+    let (mut n_av, mut n_core) = (0, 0);
+    for _ in 0..2000 {
+        let xi = rng.vector::<D>(-20.0, 20.0);
+        let xj = xi + rng.in_ball::<D>(2.5);
+        let vi = rng.vector::<D>(-1.0, 1.0);
+        let vj = rng.vector::<D>(-1.0, 1.0);
+        let (x_ij, x_ji) = (xi - xj, xj - xi);
+        let (v_ij, v_ji) = (vi - vj, vj - vi);
+        let (r2_ij, r2_ji) = (x_ij.norm_squared(), x_ji.norm_squared());
+        let g_ij = x_ij * short.dwdr_over_r(r2_ij.sqrt());
+        let g_ji = x_ji * short.dwdr_over_r(r2_ji.sqrt());
+        assert_eq!(bits(&g_ij), bits(&(-g_ji)), "grad W is not antisymmetric");
+        let (rho_i, rho_j) = (rng.range(1.4, 1.9), rng.range(1.4, 1.9));
+
+        // Artificial viscosity: symmetric exactly.
+        let pi_ij = av.pair(2.5, &v_ij, &x_ij, r2_ij, rho_i, rho_j);
+        let pi_ji = av.pair(2.5, &v_ji, &x_ji, r2_ji, rho_j, rho_i);
+        assert_eq!(pi_ij.to_bits(), pi_ji.to_bits(), "Pi_ij {pi_ij:e} != Pi_ji {pi_ji:e}");
+        if pi_ij > 0.0 {
+            n_av += 1;
+        }
+
+        // Isotropic pressure pair.
+        let (s_i, s_j) = (rng.range(0.5, 3.0), rng.range(0.5, 3.0));
+        let (a_ij, du_ij) = isotropic_pair(s_i, s_j, pi_ij, &v_ij, &g_ij);
+        let (a_ji, du_ji) = isotropic_pair(s_j, s_i, pi_ji, &v_ji, &g_ji);
+        assert_eq!(
+            bits(&a_ij),
+            bits(&(-a_ji)),
+            "isotropic_pair: a_ij {a_ij:?} != -a_ji {a_ji:?}"
+        );
+        assert_eq!(du_ij.to_bits(), du_ji.to_bits(), "isotropic_pair: du_ij != du_ji");
+
+        // Tensor pressure pair.
+        let st_i = SMatrix::<f64, D, D>::from_fn(|_, _| rng.range(-1.0, 3.0));
+        let st_j = SMatrix::<f64, D, D>::from_fn(|_, _| rng.range(-1.0, 3.0));
+        let (t_ij, tu_ij) = tensor_pair(&st_i, &st_j, pi_ij, &v_ij, &g_ij);
+        let (t_ji, tu_ji) = tensor_pair(&st_j, &st_i, pi_ji, &v_ji, &g_ji);
+        assert_eq!(
+            bits(&t_ij),
+            bits(&(-t_ji)),
+            "tensor_pair: a_ij {t_ij:?} != -a_ji {t_ji:?}"
+        );
+        assert_eq!(tu_ij.to_bits(), tu_ji.to_bits(), "tensor_pair: du_ij != du_ji");
+
+        // Attraction with the long kernel (pairs up to H).
+        let xk = xi + rng.in_ball::<D>(5.0);
+        let (y_ik, y_ki) = (xi - xk, xk - xi);
+        let gl_ik = y_ik * long.dwdr_over_r(y_ik.norm());
+        let gl_ki = y_ki * long.dwdr_over_r(y_ki.norm());
+        let (l_ik, lu_ik) = attraction.pair(&v_ij, &gl_ik);
+        let (l_ki, lu_ki) = attraction.pair(&v_ji, &gl_ki);
+        assert_eq!(bits(&l_ik), bits(&(-l_ki)), "Attraction::pair not antisymmetric");
+        assert_eq!(lu_ik.to_bits(), lu_ki.to_bits(), "Attraction::pair du not symmetric");
+
+        // Hoover core inside its range.
+        let xc = xi + rng.in_ball::<D>(0.7);
+        let (c_ic, c_ci) = (xi - xc, xc - xi);
+        let f_ic = core.force(&c_ic, c_ic.norm_squared());
+        let f_ci = core.force(&c_ci, c_ci.norm_squared());
+        assert_eq!(bits(&f_ic), bits(&(-f_ci)), "HooverCore::force not antisymmetric");
+        if f_ic.norm() > 0.0 {
+            n_core += 1;
+        }
+    }
+    println!("{D}D: 2000 random pairs antisymmetric bit for bit; {n_av} approaching (Pi > 0), {n_core} core pairs with force");
+    assert!(
+        n_av > 500,
+        "too few approaching pairs exercised the artificial viscosity: {n_av}"
+    );
+    assert!(n_core > 1900, "too few core pairs with a non-zero force: {n_core}");
+}
+
+#[test]
+fn pair_terms_antisymmetric_bit_for_bit() {
+    pair_antisymmetry::<2>(11);
+    pair_antisymmetry::<3>(12);
+}

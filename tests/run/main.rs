@@ -1,0 +1,12 @@
+//! The run room (src/run.rs): whole runs of the binary, for what only a
+//! whole run can show: the stress scenes on 1 and 2 ranks (`stress`), the
+//! fast validation cases (`validation`) and the run's health checks
+//! (`health`). With `support::RELAX_CACHE` on, every run here shares one
+//! relaxed-drop cache directory.
+
+#[path = "../support/mod.rs"]
+mod support;
+
+mod health;
+mod stress;
+mod validation;
