@@ -14,7 +14,7 @@ use std::path::Path;
 /// 1.8 and later: its superblock, object headers (with the attributes in
 /// them) and heaps carry checksums, so HDF5 reports damaged metadata as an
 /// error. In the default (1.0) format nothing is checked, and HDF5 1.10.8
-/// decodes a damaged attribute message past its buffer: tests/files.rs's
+/// decodes a damaged attribute message past its buffer: tests/io/files.rs's
 /// byte scans found a segfault in `H5Aopen` (a flipped byte of a dataspace
 /// size in a checksum attribute's header).
 pub(crate) fn create_file(domain: &Domain, path: &Path) -> hdf5::Result<hdf5::File> {

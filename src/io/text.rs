@@ -2,7 +2,7 @@
 //!
 //! Variable-length strings live in HDF5's global heap, and a damaged global
 //! heap makes HDF5 1.10.8 loop forever while reading one (`H5HG_read`,
-//! found by tests/files.rs's byte scans: one flipped byte of the heap's
+//! found by tests/io/files.rs's byte scans: one flipped byte of the heap's
 //! collection hung `dropmpi verify` and `--restart`). A fixed-length string
 //! sits in the object header with the attribute, whose damage HDF5 reports.
 //! Older files with variable-length strings are still read.
