@@ -27,21 +27,19 @@ impl Attraction {
         (grad_sum * (2.0 * self.a), -self.a * work_sum)
     }
 
-    /// One pair's terms of the two sums that `sums` scales: m_j grad_i W_ij(H)
-    /// and v_ij . m_j grad_i W_ij(H), for a pair at distance r < H. The
-    /// force pass adds these for every neighbour (short and long part of the
-    /// row alike); the mass goes into the kernel factor first, so the sum
-    /// is the one the scaling factors out.
+    /// One pair's term of the first sum that `sums` scales, m_j grad_i W_ij(H),
+    /// for a pair at distance r < H. The force pass adds it for every
+    /// neighbour (short and long part of the row alike); the mass goes into
+    /// the kernel factor first, so the sum is the one the scaling factors out.
     #[inline]
-    pub fn pair_terms<const D: usize>(
-        long: &Lucy<D>,
-        m_j: f64,
-        x_ij: &SVector<f64, D>,
-        r: f64,
-        v_ij: &SVector<f64, D>,
-    ) -> (SVector<f64, D>, f64) {
-        let grad_w = x_ij * (m_j * long.dwdr_over_r_inside(r));
-        let work = v_ij.dot(&grad_w);
-        (grad_w, work)
+    pub fn gradient_term<const D: usize>(long: &Lucy<D>, m_j: f64, x_ij: &SVector<f64, D>, r: f64) -> SVector<f64, D> {
+        x_ij * (m_j * long.dwdr_over_r_inside(r))
+    }
+
+    /// The same pair's term of the second sum (energy mode only):
+    /// v_ij . m_j grad_i W_ij(H), from its `gradient_term`.
+    #[inline]
+    pub fn work_term<const D: usize>(v_ij: &SVector<f64, D>, gradient_term: &SVector<f64, D>) -> f64 {
+        v_ij.dot(gradient_term)
     }
 }

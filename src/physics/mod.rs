@@ -374,10 +374,10 @@ impl<const D: usize> Physics<D> {
                 }
                 if let Some((_, long, long2)) = attraction {
                     if r2 < long2 {
-                        let (grad_w, work) = Attraction::pair_terms(long, m_j, &x_ij, r, &v_ij);
+                        let grad_w = Attraction::gradient_term(long, m_j, &x_ij, r);
                         attract += grad_w;
                         if ENERGY {
-                            attract_work += work;
+                            attract_work += Attraction::work_term(&v_ij, &grad_w);
                         }
                     }
                 }
@@ -391,11 +391,10 @@ impl<const D: usize> Physics<D> {
                     if r2 >= long2 {
                         continue;
                     }
-                    let v_ij = vi - p.velocity[j];
-                    let (grad_w, work) = Attraction::pair_terms(long, p.mass[j], &x_ij, r2.sqrt(), &v_ij);
+                    let grad_w = Attraction::gradient_term(long, p.mass[j], &x_ij, r2.sqrt());
                     attract += grad_w;
                     if ENERGY {
-                        attract_work += work;
+                        attract_work += Attraction::work_term(&(vi - p.velocity[j]), &grad_w);
                     }
                 }
                 let (a_sum, du_sum) = attr.sums(&attract, attract_work);

@@ -70,19 +70,20 @@ fn pair_antisymmetry<const D: usize>(seed: u64) {
         assert_eq!(tu_ij.to_bits(), tu_ji.to_bits(), "tensor_pair: du_ij != du_ji");
 
         // Attraction with the long kernel (pairs up to H): the terms the
-        // force loop adds (`Attraction::pair_terms`), equal masses, then the
+        // force loop adds (`Attraction::gradient_term`, `work_term`), equal masses, then the
         // scaling it applies once (`Attraction::sums`).
         let xk = xi + rng.in_ball::<D>(5.0);
         let (y_ik, y_ki) = (xi - xk, xk - xi);
         let m = 0.6;
-        let (g_ik, w_ik) = Attraction::pair_terms(&long, m, &y_ik, y_ik.norm(), &v_ij);
-        let (g_ki, w_ki) = Attraction::pair_terms(&long, m, &y_ki, y_ki.norm(), &v_ji);
-        assert_eq!(bits(&g_ik), bits(&(-g_ki)), "Attraction::pair_terms not antisymmetric");
+        let g_ik = Attraction::gradient_term(&long, m, &y_ik, y_ik.norm());
+        let g_ki = Attraction::gradient_term(&long, m, &y_ki, y_ki.norm());
+        let (w_ik, w_ki) = (Attraction::work_term(&v_ij, &g_ik), Attraction::work_term(&v_ji, &g_ki));
         assert_eq!(
-            w_ik.to_bits(),
-            w_ki.to_bits(),
-            "Attraction::pair_terms work not symmetric"
+            bits(&g_ik),
+            bits(&(-g_ki)),
+            "Attraction::gradient_term not antisymmetric"
         );
+        assert_eq!(w_ik.to_bits(), w_ki.to_bits(), "Attraction::work_term not symmetric");
         let (l_ik, lu_ik) = attraction.sums(&g_ik, w_ik);
         let (l_ki, lu_ki) = attraction.sums(&g_ki, w_ki);
         assert_eq!(bits(&l_ik), bits(&(-l_ki)), "Attraction::sums not antisymmetric");
