@@ -1,9 +1,34 @@
-//! Lucy quartic kernel (docs/model.md §1) for any dimension D in 1..=3.
+//! The smoothing kernels (docs/model.md §1) for any dimension D in 2..=3, with
+//! support radius h (zero at r >= h). The same functions serve the short
+//! kernel (h) and the long one (H = 2h); `material.kernel` picks the shape:
 //!
-//! `W(r,h) = a_d (1 + 3q)(1 - q)^3` for `q = r/h < 1`, zero beyond. The same
-//! functions serve the short kernel (h) and the long one (H = 2h).
+//! - Lucy quartic (the paper): `W = a_d (1 + 3q)(1 - q)^3`, q = r/h.
+//! - Wendland C2: `W = w_d (1 + 4q)(1 - q)^4`. It is positive definite in 2D
+//!   and 3D (its Fourier transform is positive), where Lucy is not in 2D, so
+//!   it has no pairing instability at any neighbour number (Dehnen & Aly 2012).
 
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+
+/// The kernel's shape (`material.kernel`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum KernelShape {
+    /// Lucy quartic: the paper's and SPAC's kernel.
+    #[default]
+    Lucy,
+    /// Wendland C2.
+    Wendland,
+}
+
+impl KernelShape {
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelShape::Lucy => "lucy",
+            KernelShape::Wendland => "wendland",
+        }
+    }
+}
 
 /// Normalisation constant a_d of the Lucy kernel for support radius `h`.
 #[inline]
@@ -16,7 +41,18 @@ pub fn lucy_norm<const D: usize>(h: f64) -> f64 {
     }
 }
 
-/// W(r, h).
+/// Normalisation constant w_d of the Wendland C2 kernel (1 + 4q)(1 - q)^4
+/// for support radius `h` (the 2D/3D form; 1D has another polynomial).
+#[inline]
+pub fn wendland_norm<const D: usize>(h: f64) -> f64 {
+    match D {
+        2 => 7.0 / (PI * h * h),
+        3 => 21.0 / (2.0 * PI * h * h * h),
+        _ => unreachable!("the Wendland C2 kernel is defined here for 2 and 3 dimensions, not {D}"),
+    }
+}
+
+/// W(r, h) of the Lucy kernel.
 #[inline]
 pub fn lucy_w<const D: usize>(r: f64, h: f64) -> f64 {
     let q = r / h;
@@ -27,7 +63,7 @@ pub fn lucy_w<const D: usize>(r: f64, h: f64) -> f64 {
     lucy_norm::<D>(h) * (1.0 + 3.0 * q) * one_minus * one_minus * one_minus
 }
 
-/// dW/dr (negative inside the support). grad_i W_ij = (x_ij / r) dW/dr.
+/// dW/dr of the Lucy kernel (negative inside the support). grad_i W_ij = (x_ij / r) dW/dr.
 #[inline]
 pub fn lucy_dwdr<const D: usize>(r: f64, h: f64) -> f64 {
     let q = r / h;
@@ -38,26 +74,78 @@ pub fn lucy_dwdr<const D: usize>(r: f64, h: f64) -> f64 {
     -12.0 * lucy_norm::<D>(h) * q * one_minus * one_minus / h
 }
 
-/// A kernel with its support radius and normalisation precomputed: the hot
-/// loops call this one so that the normalisation is not recomputed per pair.
+/// W(r, h) of the Wendland C2 kernel.
+#[inline]
+pub fn wendland_w<const D: usize>(r: f64, h: f64) -> f64 {
+    let q = r / h;
+    if q >= 1.0 {
+        return 0.0;
+    }
+    let one_minus = 1.0 - q;
+    wendland_norm::<D>(h) * (1.0 + 4.0 * q) * one_minus * one_minus * one_minus * one_minus
+}
+
+/// dW/dr of the Wendland C2 kernel: -20 w_d q (1 - q)^3 / h.
+#[inline]
+pub fn wendland_dwdr<const D: usize>(r: f64, h: f64) -> f64 {
+    let q = r / h;
+    if q >= 1.0 {
+        return 0.0;
+    }
+    let one_minus = 1.0 - q;
+    -20.0 * wendland_norm::<D>(h) * q * one_minus * one_minus * one_minus / h
+}
+
+/// W(r, h) of either shape, for any dimension the scene allows (2 or 3):
+/// the set-up's lattice sums call this one.
+pub fn w_of(shape: KernelShape, dimension: usize, r: f64, h: f64) -> f64 {
+    match (shape, dimension) {
+        (KernelShape::Lucy, 2) => lucy_w::<2>(r, h),
+        (KernelShape::Lucy, _) => lucy_w::<3>(r, h),
+        (KernelShape::Wendland, 2) => wendland_w::<2>(r, h),
+        (KernelShape::Wendland, _) => wendland_w::<3>(r, h),
+    }
+}
+
+/// A kernel with its shape, support radius and normalisation precomputed:
+/// the hot loops call this one so that the normalisation is not recomputed
+/// per pair. The shape is a field, not a type parameter: one `match` per
+/// pair, which the branch predictor takes for free (it never changes in a run).
 #[derive(Clone, Copy, Debug)]
-pub struct Lucy<const D: usize> {
+pub struct Kernel<const D: usize> {
+    pub shape: KernelShape,
     pub h: f64,
     inv_h: f64,
     norm: f64,
-    /// -12 a_d / h^2: dW/dr / r = grad_coeff (1 - q)^2.
+    /// dW/dr / r = grad_coeff (1 - q)^2 (Lucy: -12 a_d / h^2) or
+    /// grad_coeff (1 - q)^3 (Wendland: -20 w_d / h^2).
     grad_coeff: f64,
 }
 
-impl<const D: usize> Lucy<D> {
-    pub fn new(h: f64) -> Self {
-        let norm = lucy_norm::<D>(h);
+impl<const D: usize> Kernel<D> {
+    pub fn new(shape: KernelShape, h: f64) -> Self {
+        let (norm, grad) = match shape {
+            KernelShape::Lucy => (lucy_norm::<D>(h), -12.0),
+            KernelShape::Wendland => (wendland_norm::<D>(h), -20.0),
+        };
         Self {
+            shape,
             h,
             inv_h: 1.0 / h,
             norm,
-            grad_coeff: -12.0 * norm / (h * h),
+            grad_coeff: grad * norm / (h * h),
         }
+    }
+
+    /// The Lucy kernel of support h (the paper's).
+    pub fn lucy(h: f64) -> Self {
+        Self::new(KernelShape::Lucy, h)
+    }
+
+    /// dW/dr (negative inside the support).
+    #[inline]
+    pub fn dwdr(&self, r: f64) -> f64 {
+        self.dwdr_over_r(r) * r
     }
 
     /// W at r = 0 (the self term of the density sum).
@@ -68,12 +156,10 @@ impl<const D: usize> Lucy<D> {
 
     #[inline]
     pub fn w(&self, r: f64) -> f64 {
-        let q = r * self.inv_h;
-        if q >= 1.0 {
+        if r >= self.h {
             return 0.0;
         }
-        let one_minus = 1.0 - q;
-        self.norm * (1.0 + 3.0 * q) * one_minus * one_minus * one_minus
+        self.w_inside(r)
     }
 
     /// dW/dr divided by r, so that grad_i W_ij = x_ij * dwdr_over_r(r).
@@ -94,7 +180,11 @@ impl<const D: usize> Lucy<D> {
         debug_assert!(r < self.h);
         let q = r * self.inv_h;
         let one_minus = 1.0 - q;
-        self.norm * (1.0 + 3.0 * q) * one_minus * one_minus * one_minus
+        // Left to right, as before the shape became a choice: Lucy's bits are unchanged.
+        match self.shape {
+            KernelShape::Lucy => self.norm * (1.0 + 3.0 * q) * one_minus * one_minus * one_minus,
+            KernelShape::Wendland => self.norm * (1.0 + 4.0 * q) * one_minus * one_minus * one_minus * one_minus,
+        }
     }
 
     /// `dwdr_over_r` for a pair already known to be inside the support.
@@ -102,6 +192,9 @@ impl<const D: usize> Lucy<D> {
     pub fn dwdr_over_r_inside(&self, r: f64) -> f64 {
         debug_assert!(r < self.h);
         let one_minus = 1.0 - r * self.inv_h;
-        self.grad_coeff * one_minus * one_minus
+        match self.shape {
+            KernelShape::Lucy => self.grad_coeff * one_minus * one_minus,
+            KernelShape::Wendland => self.grad_coeff * one_minus * one_minus * one_minus,
+        }
     }
 }

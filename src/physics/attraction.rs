@@ -6,7 +6,7 @@
 //!   dv_i/dt += 2a m_j grad_i W_ij(H)
 //!   du_i/dt += -a m_j v_ij . grad_i W_ij(H)
 
-use crate::kernel::Lucy;
+use crate::kernel::Kernel;
 use nalgebra::SVector;
 
 /// Scene section `[attraction]`.
@@ -32,7 +32,12 @@ impl Attraction {
     /// neighbour (short and long part of the row alike); the mass goes into
     /// the kernel factor first, so the sum is the one the scaling factors out.
     #[inline]
-    pub fn gradient_term<const D: usize>(long: &Lucy<D>, m_j: f64, x_ij: &SVector<f64, D>, r: f64) -> SVector<f64, D> {
+    pub fn gradient_term<const D: usize>(
+        long: &Kernel<D>,
+        m_j: f64,
+        x_ij: &SVector<f64, D>,
+        r: f64,
+    ) -> SVector<f64, D> {
         x_ij * (m_j * long.dwdr_over_r_inside(r))
     }
 

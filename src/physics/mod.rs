@@ -13,13 +13,14 @@ pub mod conduction;
 pub mod core;
 pub mod eos;
 pub mod gravity;
+pub mod pair_noise;
 pub mod pressure;
 pub mod thermostat;
 pub mod viscosity;
 pub mod wall;
 
 use self::core::HooverCore;
-use crate::kernel::Lucy;
+use crate::kernel::Kernel;
 use crate::neighbors::{Cutoffs, NeighborList};
 use crate::particles::{Field, Kind, Particles};
 use crate::scene::schema::{CaloricDensityChoice, Scene};
@@ -30,6 +31,7 @@ use conduction::Conduction;
 use eos::VdwEos;
 use gravity::Gravity;
 use nalgebra::{SMatrix, SVector};
+use pair_noise::{NoiseClock, PairNoise};
 use thermostat::Thermostat;
 use viscosity::Viscosity;
 use wall::Wall;
@@ -49,9 +51,9 @@ pub struct Physics<const D: usize> {
     pub eos: VdwEos,
     /// Specific heat c_v = (d/2) k.
     pub heat_capacity: f64,
-    pub short: Lucy<D>,
+    pub short: Kernel<D>,
     /// The long kernel, present when the attraction or rho* = rhoL needs it.
-    pub long: Option<Lucy<D>>,
+    pub long: Option<Kernel<D>>,
     pub caloric_density: CaloricDensity,
     pub attraction: Option<Attraction>,
     pub viscosity: Option<Viscosity>,
@@ -61,6 +63,7 @@ pub struct Physics<const D: usize> {
     pub gravity: Option<Gravity>,
     pub conduction: Option<Conduction>,
     pub thermostat: Option<Thermostat>,
+    pub pair_noise: Option<PairNoise>,
 }
 
 impl<const D: usize> Physics<D> {
@@ -77,8 +80,8 @@ impl<const D: usize> Physics<D> {
         Self {
             eos,
             heat_capacity: eos::heat_capacity(D, m.k),
-            short: Lucy::new(m.h),
-            long: needs_long.then(|| Lucy::new(m.h_long())),
+            short: Kernel::new(m.kernel, m.h),
+            long: needs_long.then(|| Kernel::new(m.kernel, m.h_long())),
             caloric_density,
             attraction: scene.attraction.as_ref().map(|_| Attraction { a: m.a }),
             viscosity: scene.viscosity.as_ref().map(|v| Viscosity {
@@ -106,6 +109,11 @@ impl<const D: usize> Physics<D> {
             thermostat: scene.thermostat.as_ref().map(|t| Thermostat {
                 temperature: t.temperature.unwrap_or(m.temperature),
             }),
+            pair_noise: scene.pair_noise.as_ref().map(|n| PairNoise {
+                temperature: n.temperature,
+                friction: n.friction,
+                seed: n.seed,
+            }),
         }
     }
 
@@ -121,6 +129,7 @@ impl<const D: usize> Physics<D> {
             (self.gravity.is_some(), Gravity::NAME),
             (self.conduction.is_some(), Conduction::NAME),
             (self.thermostat.is_some(), Thermostat::NAME),
+            (self.pair_noise.is_some(), PairNoise::NAME),
         ];
         names.extend(flags.iter().filter(|f| f.0).map(|f| f.1));
         names
@@ -300,18 +309,20 @@ impl<const D: usize> Physics<D> {
     /// The short part of a row is visited once for every effect (pressure,
     /// viscous stress, beta viscosity, conduction, anti-clumping and the
     /// attraction); the attraction alone then visits the long part.
-    pub fn force_pass(&self, p: &mut Particles<D>, nl: &NeighborList) {
+    /// `clock` keys the pair noise (unused without it).
+    pub fn force_pass(&self, p: &mut Particles<D>, nl: &NeighborList, clock: NoiseClock) {
         // Two monomorphised loops: isothermal runs skip every du/dt term.
         if self.energy_mode() {
-            self.force_loop::<true>(p, nl);
+            self.force_loop::<true>(p, nl, clock);
         } else {
-            self.force_loop::<false>(p, nl);
+            self.force_loop::<false>(p, nl, clock);
         }
     }
 
-    fn force_loop<const ENERGY: bool>(&self, p: &mut Particles<D>, nl: &NeighborList) {
+    fn force_loop<const ENERGY: bool>(&self, p: &mut Particles<D>, nl: &NeighborList, clock: NoiseClock) {
         let h = self.short.h;
         let h2 = h * h;
+        let noise = self.pair_noise.map(|n| (n, n.random_scale(clock)));
         let attraction = match (&self.attraction, &self.long) {
             (Some(a), Some(long)) => Some((a, long, long.h * long.h)),
             _ => None,
@@ -370,6 +381,10 @@ impl<const D: usize> Physics<D> {
                     }
                     if let Some(ac) = &self.anti_clumping {
                         acc += ac.core.force(&x_ij, r2) * inv_mass_i;
+                    }
+                    if let Some((noise, scale)) = &noise {
+                        let xi = noise.pair_random(clock.step, p.id[i], p.id[j]);
+                        acc += noise.pair_force(h, *scale, xi, &x_ij, &v_ij, r) * inv_mass_i;
                     }
                 }
                 if let Some((_, long, long2)) = attraction {

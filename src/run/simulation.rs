@@ -12,6 +12,7 @@ use crate::domain::Domain;
 use crate::integrate;
 use crate::neighbors::{self, NeighborList};
 use crate::particles::{Field, Kind, Particles};
+use crate::physics::pair_noise::NoiseClock;
 use crate::physics::Physics;
 use crate::scene::schema::{Escape, Scene, TimeStepMode};
 use crate::scene::wall::WallFootprint;
@@ -437,7 +438,15 @@ impl<'d, const D: usize> Simulation<'d, D> {
     /// Neighbour search and the passes of one force evaluation, with the halo
     /// exchanges between them. `rebuild`: new halo plan and neighbour list
     /// (after a migration); otherwise the ghosts' positions are refreshed.
+    /// The forces are those of the current state, at step `self.step`.
     pub fn evaluate_forces(&mut self, rebuild: bool) {
+        self.evaluate_forces_of(rebuild, self.step);
+    }
+
+    /// `evaluate_forces` for the state of step `state_step`: the key of the
+    /// pair noise (`physics::pair_noise`), so that a state's noise does not
+    /// depend on where the evaluation happens (set-up, step, restart).
+    fn evaluate_forces_of(&mut self, rebuild: bool, state_step: u64) {
         let clock = Instant::now();
         let cutoffs = self.physics.cutoffs().widened(self.layout.skin);
         if rebuild {
@@ -463,7 +472,12 @@ impl<'d, const D: usize> Simulation<'d, D> {
         self.decomposition
             .exchange_declared(self.domain, &mut self.particles, &self.fields_after_heat_flux);
         let t5 = Instant::now();
-        self.physics.force_pass(&mut self.particles, &self.neighbors);
+        let noise_clock = NoiseClock {
+            step: state_step,
+            dt: self.dt,
+        };
+        self.physics
+            .force_pass(&mut self.particles, &self.neighbors, noise_clock);
         let t6 = Instant::now();
         let secs = |a: Instant, b: Instant| (b - a).as_secs_f64();
         self.timers.communication += secs(clock, t0) + secs(t2, t3) + secs(t4, t5);
@@ -503,7 +517,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             half_energy.extend_from_slice(&self.particles.internal_energy[..n]);
         }
         integrate::kick(&mut self.particles, 0.5 * dt, energy_mode);
-        self.evaluate_forces(rebuild);
+        self.evaluate_forces_of(rebuild, self.step + 1);
         self.particles.velocity[..n].copy_from_slice(&half_velocity);
         if energy_mode {
             self.particles.internal_energy[..n].copy_from_slice(&half_energy);

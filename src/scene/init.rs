@@ -1,21 +1,15 @@
 //! Initial geometry: lattice drops, placement, and their particle counts.
 
 use super::schema::{Drop, Shape};
-use crate::kernel::lucy_w;
+use crate::kernel::{w_of, KernelShape};
 use nalgebra::SVector;
 
 /// Density sum rho = m sum_k W(|k| s, h) of an infinite square (cubic) lattice
 /// of spacing s, self term included (docs/model.md §23: 1.0024/s^2 at s 0.8, h 2.5).
-pub fn lattice_density(dimension: usize, spacing: f64, h: f64, mass: f64) -> f64 {
+pub fn lattice_density(dimension: usize, spacing: f64, h: f64, mass: f64, shape: KernelShape) -> f64 {
     let reach = (h / spacing).ceil() as i64;
     let mut sum = 0.0;
-    let w = |r: f64| {
-        if dimension == 2 {
-            lucy_w::<2>(r, h)
-        } else {
-            lucy_w::<3>(r, h)
-        }
-    };
+    let w = |r: f64| w_of(shape, dimension, r, h);
     let z_reach = if dimension == 3 { reach } else { 0 };
     for kz in -z_reach..=z_reach {
         for ky in -reach..=reach {

@@ -2,6 +2,7 @@
 //! a function here and is listed in docs/user-guide.md. `scene.toml` in the
 //! output directory is this struct serialised after defaults are filled in.
 
+use crate::kernel::KernelShape;
 use serde::{Deserialize, Serialize};
 
 fn default_snapshot_every() -> u64 {
@@ -80,6 +81,7 @@ pub struct Scene {
     pub gravity: Option<GravitySection>,
     pub conduction: Option<ConductionSection>,
     pub thermostat: Option<ThermostatSection>,
+    pub pair_noise: Option<PairNoiseSection>,
     pub units: Option<Units>,
 }
 
@@ -190,6 +192,9 @@ pub struct Material {
     /// Density rho* of the caloric EOS u = c_v T - a rho*: "short" (paper) or "long".
     #[serde(default = "default_caloric")]
     pub caloric_density: CaloricDensityChoice,
+    /// Kernel shape of both kernels: "lucy" (the paper) or "wendland" (C2).
+    #[serde(default)]
+    pub kernel: KernelShape,
 }
 
 fn default_caloric() -> CaloricDensityChoice {
@@ -207,6 +212,7 @@ impl Default for Material {
             h_long: None,
             temperature: default_temperature(),
             caloric_density: default_caloric(),
+            kernel: KernelShape::Lucy,
         }
     }
 }
@@ -484,6 +490,28 @@ impl GravitySection {
 pub struct ConductionSection {
     #[serde(default = "default_one")]
     pub kappa: f64,
+}
+
+/// `[pair_noise]`: the kinetic thermostat of physics/pair_noise.rs.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairNoiseSection {
+    /// Kinetic temperature k T_n of the particles' own motion.
+    pub temperature: f64,
+    /// Friction gamma of the pair (sigma^2 = 2 gamma k T_n).
+    #[serde(default = "default_noise_friction")]
+    pub friction: f64,
+    /// Seed of the counter-based generator.
+    #[serde(default = "default_one_u64")]
+    pub seed: u64,
+}
+
+fn default_noise_friction() -> f64 {
+    0.1
+}
+
+fn default_one_u64() -> u64 {
+    1
 }
 
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]

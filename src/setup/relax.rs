@@ -153,6 +153,7 @@ pub fn relaxation_key(scene: &Scene, drop: &Drop, relax: &Relax, rho_liquid: f64
         "viscosity",
         "artificial_viscosity",
         "anti_clumping",
+        "pair_noise",
     ] {
         if let Some(v) = table.get(section) {
             key.insert(section.into(), v.clone());

@@ -17,7 +17,7 @@ mod kernel;
 mod neighbours;
 mod pairs;
 
-use dropmpi::kernel::Lucy;
+use dropmpi::kernel::Kernel;
 use dropmpi::particles::Particles;
 use dropmpi::physics::anti_clumping::AntiClumping;
 use dropmpi::physics::artificial_viscosity::ArtificialViscosity;
@@ -35,7 +35,7 @@ fn bare_physics<const D: usize>() -> Physics<D> {
     Physics {
         eos: VdwEos { a: 2.0, b: 0.5, k: 1.0 },
         heat_capacity: D as f64 / 2.0,
-        short: Lucy::new(2.5),
+        short: Kernel::lucy(2.5),
         long: None,
         caloric_density: CaloricDensity::Short,
         attraction: None,
@@ -46,6 +46,7 @@ fn bare_physics<const D: usize>() -> Physics<D> {
         gravity: None,
         conduction: None,
         thermostat: None,
+        pair_noise: None,
     }
 }
 
@@ -76,7 +77,7 @@ fn physics_2d(
     thermostat: Option<f64>,
 ) -> Physics<2> {
     Physics {
-        long: attraction.then(|| Lucy::new(5.0)),
+        long: attraction.then(|| Kernel::lucy(5.0)),
         attraction: attraction.then_some(Attraction { a: 2.0 }),
         viscosity: viscosity.map(|(shear, bulk)| Viscosity { shear, bulk }),
         artificial_viscosity: beta.map(|beta| ArtificialViscosity { beta }),

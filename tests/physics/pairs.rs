@@ -1,7 +1,7 @@
 //! The pair terms are antisymmetric bit for bit (force on i from j is minus
 //! the force on j from i), so the momentum sum cancels to round-off.
 
-use dropmpi::kernel::Lucy;
+use dropmpi::kernel::Kernel;
 use dropmpi::physics::artificial_viscosity::ArtificialViscosity;
 use dropmpi::physics::attraction::Attraction;
 use dropmpi::physics::core::HooverCore;
@@ -16,8 +16,8 @@ fn bits<const D: usize>(v: &SVector<f64, D>) -> Vec<u64> {
 
 fn pair_antisymmetry<const D: usize>(seed: u64) {
     let mut rng = Lcg::new(seed);
-    let short = Lucy::<D>::new(2.5);
-    let long = Lucy::<D>::new(5.0);
+    let short = Kernel::<D>::lucy(2.5);
+    let long = Kernel::<D>::lucy(5.0);
     let attraction = Attraction { a: 2.0 };
     let core = HooverCore {
         strength: 1.5,

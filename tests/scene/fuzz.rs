@@ -334,7 +334,15 @@ fn table(pairs: Vec<(&str, toml::Value)>) -> toml::Value {
 /// The scene of a spec, as a TOML table (valid by construction).
 fn scene_table(spec: &Spec, steps: u64) -> toml::Table {
     let d = spec.dimension;
-    let (lo, hi) = validate::liquid_spacing_window(d, &EOS, spec.temperature, spec.h, 1.0).expect("a liquid window");
+    let (lo, hi) = validate::liquid_spacing_window(
+        d,
+        &EOS,
+        spec.temperature,
+        spec.h,
+        1.0,
+        dropmpi::kernel::KernelShape::Lucy,
+    )
+    .expect("a liquid window");
     let spacing = lo + (hi - lo) * spec.spacing_at;
     let mut t = toml::Table::new();
     t.insert("dimension".into(), int(d as u64));

@@ -41,7 +41,7 @@ pub(super) fn drops(scene: &Scene, eos: &VdwEos) -> Result<(), SceneError> {
             "at least one [[drop]] table",
         ));
     }
-    let window = liquid_spacing_window(d, eos, m.temperature, m.h, m.mass);
+    let window = liquid_spacing_window(d, eos, m.temperature, m.h, m.mass, m.kernel);
     for (k, drop) in scene.drops.iter().enumerate() {
         drop_lattice(k, drop, d, m, eos, window)?;
         drop_shape(k, drop, d, scene.wall.is_some(), m.h)?;
@@ -86,7 +86,10 @@ fn drop_lattice(
             // The lattice sum reaches h/spacing sites each way: only
             // for a spacing near the window (inside it, above 0.05 h).
             let density = if drop.spacing >= 0.05 * m.h {
-                format!("a lattice density {:.4}", lattice_density(d, drop.spacing, m.h, m.mass))
+                format!(
+                    "a lattice density {:.4}",
+                    lattice_density(d, drop.spacing, m.h, m.mass, m.kernel)
+                )
             } else {
                 format!("h/spacing = {:.3e}, a lattice density", m.h / drop.spacing)
             };

@@ -1,5 +1,5 @@
 //! The effects' sections: `[viscosity]`, `[artificial_viscosity]`,
-//! `[anti_clumping]`, `[conduction]`, `[thermostat]` and `[gravity]`
+//! `[anti_clumping]`, `[conduction]`, `[thermostat]`, `[pair_noise]` and `[gravity]`
 //! (`[wall]` has its own file).
 
 use super::checks::{err, non_negative, positive};
@@ -58,6 +58,17 @@ pub(super) fn effects(scene: &Scene, h: f64, t_c: f64) -> Result<(), SceneError>
                     &format!("0 < T < {t_c:.5}"),
                 ));
             }
+        }
+    }
+    if let Some(n) = &scene.pair_noise {
+        positive("pair_noise.temperature", n.temperature)?;
+        positive("pair_noise.friction", n.friction)?;
+        if scene.thermostat.is_none() {
+            return Err(err(
+                "pair_noise",
+                "needs isothermal mode: the noise is a thermostat of the particles' motion and does not conserve energy".into(),
+                "[pair_noise] together with [thermostat], or remove [pair_noise]",
+            ));
         }
     }
     Ok(())

@@ -3,6 +3,7 @@
 //! the window of lattice spacings that make a liquid).
 
 use super::checks::{err, positive};
+use crate::kernel::KernelShape;
 use crate::physics::eos::VdwEos;
 use crate::scene::init::lattice_density;
 use crate::scene::schema::Material;
@@ -70,10 +71,11 @@ pub fn liquid_spacing_window(
     temperature: f64,
     h: f64,
     mass: f64,
+    kernel: KernelShape,
 ) -> Option<(f64, f64)> {
     let spinodal = eos.liquid_spinodal(temperature)?;
     let pole = 0.99 * eos.pole_density();
-    let density = |s: f64| lattice_density(dimension, s, h, mass);
+    let density = |s: f64| lattice_density(dimension, s, h, mass, kernel);
     // The lattice density falls monotonically with spacing in this range.
     let solve = |target: f64| {
         let (mut lo, mut hi) = (0.05 * h, h);

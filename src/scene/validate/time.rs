@@ -67,7 +67,7 @@ pub fn initial_extremes(scene: &Scene, eos: &VdwEos, rho_liquid: f64) -> StateEx
     let mut c_max: f64 = eos.sound_speed_sq(rho_liquid, temperature).sqrt();
     let mut v_max: f64 = 0.0;
     for drop in &scene.drops {
-        let rho = lattice_density(scene.dimension, drop.spacing, m.h, m.mass);
+        let rho = lattice_density(scene.dimension, drop.spacing, m.h, m.mass, m.kernel);
         c_max = c_max.max(eos.sound_speed_sq(rho, temperature).sqrt());
         if let Some(v) = &drop.velocity {
             v_max = v_max.max(v.iter().map(|x| x * x).sum::<f64>().sqrt());
