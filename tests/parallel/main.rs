@@ -113,6 +113,23 @@ fn impact_2d_is_identical_on_1_to_4_ranks() {
     );
 }
 
+/// Pair noise (physics/pair_noise.rs): its random numbers are keyed by
+/// (seed, step, pair ids), so the formation block with noise, moving faces
+/// and no skin gives the same bits on 1, 2 and 3 ranks; and the noise acts
+/// (the last snapshot differs from the run without it).
+#[test]
+fn pair_noise_is_identical_on_1_to_3_ranks() {
+    let mut sets = FORMATION.to_vec();
+    sets.push("pair_noise.temperature=0.02");
+    let serial = check_contract("noise", "formation.toml", &sets, &[2, 3]);
+    let quiet = &formation(1).0;
+    let last = snapshot_names(quiet).pop().unwrap();
+    let with = Snapshot::open(&serial.join("snapshots").join(&last)).rows("velocity");
+    let without = Snapshot::open(&quiet.join("snapshots").join(&last)).rows("velocity");
+    let change = (&with - &without).iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    assert!(change > 1e-3, "the noise changed the velocities by only {change:.3e}");
+}
+
 /// A small 3D impact: slabs across x with a 3D wall.
 #[test]
 fn small_3d_impact_is_identical_on_1_to_4_ranks() {

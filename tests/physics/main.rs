@@ -15,6 +15,7 @@ mod eos;
 mod integrate;
 mod kernel;
 mod neighbours;
+mod noise;
 mod pairs;
 
 use dropmpi::kernel::Kernel;
