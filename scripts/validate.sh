@@ -7,13 +7,16 @@
 # docs/figures/validation/ (or $VALIDATE_FIGURES); then docs/validation.md is
 # rebuilt from every results.json present.
 #
-#   scripts/validate.sh                 every case (about 80 minutes on 2 cores)
+#   scripts/validate.sh                 every case (about 80 minutes on 2 cores, and
+#                                       about 35 more for liquid's five variants)
 #   scripts/validate.sh laplace impact  some cases
 #   REUSE=1 scripts/validate.sh ...     analyse existing runs again
 #
 # Cases: formation laplace oscillation coalescence impact sweeps sessile walls
-# accuracy (oscillation, coalescence and accuracy use the gamma that laplace
-# measures; accuracy also writes docs/accuracy-cost.md)
+# accuracy liquid (oscillation, coalescence, accuracy and liquid use the gamma
+# that laplace measures; accuracy also writes docs/accuracy-cost.md; liquid runs
+# every model variant of issue 13, LIQUID_VARIANTS="paper wendland" some,
+# about 35 minutes for all five)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/prelude.sh
@@ -45,16 +48,26 @@ case_formation() {
   $py scripts/validate/formation.py "$root"
 }
 
+# The paper's model into laplace/, and each variant of LAPLACE_VARIANTS (the
+# liquid case's names, below; default: the one the impact scenes ship with)
+# into laplace-VARIANT/: their gamma(T, h) rows go into src/scene/surface_tension.csv.
 case_laplace() {
-  for h in 2.5 3.0; do
-    for t in 0.3 0.4 0.5; do
-      for d in 18.05 25.5 36.1 51.1; do
-        run "laplace/h$h-T$t-d$d" input/validate/laplace.toml \
-          --set material.h=$h --set material.temperature=$t --set drop.0.diameter=$d
+  local v dir sets
+  for v in paper ${LAPLACE_VARIANTS-$impact_variant}; do
+    [ -n "${liquid_variant[$v]+set}" ] || { echo "validate: unknown variant '$v' (${liquid_variant_names[*]})" >&2; exit 2; }
+    dir=laplace; [ "$v" = paper ] || dir="laplace-$v"
+    mkdir -p "$root/$dir"
+    mapfile -t sets < <(liquid_sets "$v" 1)
+    for h in 2.5 3.0; do
+      for t in 0.3 0.4 0.5; do
+        for d in 18.05 25.5 36.1 51.1; do
+          run "$dir/h$h-T$t-d$d" input/validate/laplace.toml \
+            --set material.h=$h --set material.temperature=$t --set drop.0.diameter=$d ${sets[@]+"${sets[@]}"}
+        done
       done
     done
+    $py scripts/validate/laplace.py "$root" "$dir"
   done
-  $py scripts/validate/laplace.py "$root"
 }
 
 case_oscillation() {
@@ -162,8 +175,73 @@ case_accuracy() {
   $py scripts/validate/accuracy.py "$root" docs/accuracy-cost.md
 }
 
+# A liquid, not a polycrystal (issue 13, docs/model.md §25): mode-2 oscillation
+# at three radii (implied gamma, damping, the shape at rest), a smaller stretch,
+# the bulk |psi6| and interdiffusion in coalescence, for each model variant.
+# LIQUID_VARIANTS="paper wendland" picks some (default: all, in this order,
+# cheapest first). A variant is its list of --set key=value; `drop.*.` stands
+# for every drop of the scene (coalescence has two).
+liquid_variant_names=(paper noise0.005 noise0.005-f0.02 noise0.002-f0.02 wendland wendland-noise neighbours2)
+declare -A liquid_variant=(
+  [paper]=""                                   # Lucy kernel, the paper's model
+  # Weak pair noise ([pair_noise], physics/pair_noise.rs; the section is made by --set):
+  # kinetic temperature k T_n and friction gamma (default 0.1).
+  [noise0.005]="pair_noise.temperature=0.005"
+  [noise0.005-f0.02]="pair_noise.temperature=0.005 pair_noise.friction=0.02"
+  [noise0.002-f0.02]="pair_noise.temperature=0.002 pair_noise.friction=0.02"
+  [wendland]='material.kernel="wendland"'      # Wendland C2 kernel
+  [wendland-noise]='material.kernel="wendland" pair_noise.temperature=0.005 pair_noise.friction=0.02'
+  # Twice the neighbours at fixed h and H: half the mass, spacing and core range
+  # scaled by sqrt(0.5) (the same lattice density and core per unit volume).
+  [neighbours2]="material.mass=0.5 drop.*.spacing=0.5657 anti_clumping.range=0.495"
+)
+# liquid_sets VARIANT NDROPS: the variant's keys as --set arguments, drop.*. once per drop.
+liquid_sets() {
+  local kv k keys
+  read -r -a keys <<< "${liquid_variant[$1]}"
+  for kv in ${keys[@]+"${keys[@]}"}; do
+    if [[ $kv == drop.\*.* ]]; then
+      for ((k = 0; k < $2; k++)); do printf '%s\n' --set "drop.$k.${kv#drop.\*.}"; done
+    else
+      printf '%s\n' --set "$kv"
+    fi
+  done
+}
+case_liquid() {
+  local variants v sets
+  read -r -a variants <<< "${LIQUID_VARIANTS:-${liquid_variant_names[*]}}"
+  for v in "${variants[@]}"; do
+    [ -n "${liquid_variant[$v]+set}" ] || { echo "validate: unknown liquid variant '$v' (${liquid_variant_names[*]})" >&2; exit 2; }
+    mkdir -p "$root/liquid/$v"
+  done
+  local l=input/validate/liquid.toml
+  # Runs cheapest first, each for every variant: a study cut short still
+  # compares the variants. End times: about four damping times R^2 / (4 nu)
+  # (500, and the scene's 1000 at diameter 36.1); the largest drop, whose
+  # q_rest is not judged, three (1500). Snapshots every 1 (d25.5) or 2 time units.
+  local -a runs=(
+    "mode2-d25.5|1|$l --set drop.0.diameter=25.5 --set run.end_time=500 --set output.snapshot_every=20"
+    "mode2-d36.1|1|$l"
+    "stretch1.02-d36.1|1|$l --set drop.0.stretch=1.02"
+    # input/coalescence.toml made isothermal ([pair_noise] needs [thermostat]), to
+    # t = 500 with snapshots every 50: the start and the end for the crossing.
+    "coalescence|2|input/validate/liquid-coalescence.toml"
+    "mode2-d51.1|1|$l --set drop.0.diameter=51.1 --set run.end_time=1500"
+  )
+  local spec name drops args
+  for spec in "${runs[@]}"; do
+    IFS='|' read -r name drops args <<< "$spec"
+    for v in "${variants[@]}"; do
+      mapfile -t sets < <(liquid_sets "$v" "$drops")
+      # shellcheck disable=SC2086
+      run "liquid/$v/$name" $args "${sets[@]}"
+    done
+  done
+  $py scripts/validate/liquid.py "$root"
+}
+
 cases=("$@")
-all=(formation laplace oscillation coalescence impact sweeps sessile walls accuracy)
+all=(formation laplace oscillation coalescence impact sweeps sessile walls accuracy liquid)
 [ ${#cases[@]} -eq 0 ] && cases=("${all[@]}")
 for c in "${cases[@]}"; do
   declare -F "case_$c" >/dev/null || { echo "validate: unknown case '$c' (${all[*]})" >&2; exit 2; }

@@ -37,16 +37,17 @@ def figure_path(name):
     return os.path.join(FIGURES, name)
 
 
-def centre_radius(x, rho):
+def centre_radius(x, rho, mass=1.0):
     """Centroid distances r, and the radius R of a disk of the drop's area at
     its centre density: R = sqrt(N m / (pi rho_c)), rho_c the mean density
-    within R/2 (three fixed-point passes, m = 1). Returns (r, R, rho_c)."""
+    within R/2 (three fixed-point passes; m the particle mass, material.mass,
+    1 unless given). Returns (r, R, rho_c)."""
     c = x.mean(axis=0)
     r = np.linalg.norm(x - c, axis=1)
     radius = 0.5 * r.max()
     for _ in range(3):
         rho_c = rho[r < 0.5 * radius].mean()
-        radius = np.sqrt(len(x) / (np.pi * rho_c))
+        radius = np.sqrt(len(x) * mass / (np.pi * rho_c))
     return r, radius, rho_c
 
 
@@ -72,15 +73,20 @@ def ke_maxima(t, ke, window=15.0, prominence=1.2, after=5.0):
 
 def run_cost(out):
     """Time-loop seconds, simulated end time, fluid particles and error line
-    of a run (its log), plus the job's wall-clock and ranks (validate.sh)."""
+    of a run (its log), its rates (fluid particle-steps/s and neighbour-list
+    entries visited per second, the log's end line), plus the job's wall-clock
+    and ranks (validate.sh)."""
     import re
     text = open(f"{out}.log").read()
     done = re.search(r"done: (\d+) steps to t = ([0-9.eE+-]+) in ([0-9.]+) s", text)
+    rates = re.search(r"s; ([0-9.eE+-]+) fluid particle-steps/s, ([0-9.eE+-]+) neighbour pairs/s", text)
     fluid = re.search(r"\((\d+) fluid\)", text)
     err = next((l for l in text.splitlines() if l.startswith("error:")), None)
     cost = json.load(open(f"{out}.cost.json")) if os.path.exists(f"{out}.cost.json") else {}
     return dict(steps=int(done.group(1)) if done else None, end=float(done.group(2)) if done else None,
                 loop_seconds=float(done.group(3)) if done else None, fluid=int(fluid.group(1)) if fluid else None,
+                particle_steps_per_s=float(rates.group(1)) if rates else None,
+                pairs_per_s=float(rates.group(2)) if rates else None,
                 log_error=err, seconds=cost.get("seconds"), ranks=cost.get("ranks", 2))
 
 

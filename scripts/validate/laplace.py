@@ -9,7 +9,7 @@ R/2 of the centroid (two fixed-point passes); p_c is the mean vdW pressure
 p_c = p0 + gamma / R gives the surface tension gamma. A second, independent
 static measure: the excess free energy per unit perimeter (free_energy).
 
-usage: scripts/validate/laplace.py ROOT   (ROOT: out/validate; scripts/validate.sh laplace;
+usage: scripts/validate/laplace.py ROOT [CASE]   (ROOT: out/validate; CASE: laplace (the paper's model, default) or laplace-VARIANT; scripts/validate.sh laplace;
        writes ROOT/laplace/gamma.json, which oscillation, coalescence and accuracy read)
 
 Needs numpy, h5py, matplotlib (scripts/prelude.sh makes .venv).
@@ -30,8 +30,12 @@ from common import centre_radius, figure_path, verdict, write_results  # noqa: E
 from droptools.snapshots import fluid, read_snapshot, snapshot_paths  # noqa: E402
 
 root = sys.argv[1]
+# The paper's model runs in ROOT/laplace/; each other model variant V (the
+# impact scenes' defaults, docs/model.md §25) in ROOT/laplace-V/.
+case_dir = sys.argv[2] if len(sys.argv) > 2 else "laplace"
+variant = case_dir[len("laplace-"):] if case_dir.startswith("laplace-") else "paper"
 runs = {}
-for out in sorted(glob.glob(f"{root}/laplace/h*-T*-d*")):
+for out in sorted(glob.glob(f"{root}/{case_dir}/h*-T*-d*")):
     if not os.path.isdir(out):
         continue
     m = re.search(r"h([\d.]+)-T([\d.]+)-d([\d.]+)$", out)
@@ -74,7 +78,7 @@ def free_energy(out, h, t):
 
 
 energies = {}
-for out in sorted(glob.glob(f"{root}/laplace/h*-T*-d*")):
+for out in sorted(glob.glob(f"{root}/{case_dir}/h*-T*-d*")):
     if os.path.isdir(out) and snapshot_paths(out):
         h, t, _ = (float(g) for g in re.search(r"h([\d.]+)-T([\d.]+)-d([\d.]+)$", out).groups())
         energies.setdefault((h, t), []).append(free_energy(out, h, t))
@@ -90,6 +94,45 @@ def surface_free_energy(h, t, rho_c):
     f = np.array([p[1] for p in pts])
     coef, *_ = np.linalg.lstsq(np.column_stack([n, np.sqrt(n), np.ones_like(n)]), f, rcond=None)
     return coef[1] / (2 * np.sqrt(np.pi / rho_c))
+
+
+TABLE_CSV = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "src", "scene", "surface_tension.csv")
+TABLE_HEADER = "dimension,kernel,mass,noise_temperature,temperature,h,gamma"
+
+
+def model_of_runs():
+    """(kernel, mass, k T_n) of this case's runs, from a run's scene.toml."""
+    import tomllib
+    out = next(o for o in sorted(glob.glob(f"{root}/{case_dir}/h*-T*-d*")) if os.path.isfile(f"{o}/scene.toml"))
+    scene = tomllib.load(open(f"{out}/scene.toml", "rb"))
+    m = scene.get("material", {})
+    return (m.get("kernel", "lucy"), float(m.get("mass", 1.0)), float(scene.get("pair_noise", {}).get("temperature", 0.0)))
+
+
+def write_surface_tension_table(model, fits):
+    """Merge this model variant's gamma(T, h) into src/scene/surface_tension.csv,
+    the table `[units]` reads (rows of other variants or (T, h) are kept)."""
+    lines = open(TABLE_CSV).read().splitlines()
+    comments = [l for l in lines if l.startswith("#")]
+    rows = {}
+    for l in lines:
+        if l and not l.startswith("#") and l != TABLE_HEADER:
+            f = l.split(",")
+            rows[(int(f[0]), f[1], float(f[2]), float(f[3]), float(f[4]), float(f[5]))] = float(f[6])
+    kernel, mass, noise = model
+    changed = []
+    for (h, t), v in fits.items():
+        key = (2, kernel, mass, noise, t, h)
+        g = round(v["gamma"], 2)
+        if rows.get(key) != g:
+            changed.append(f"T {t}, h {h}")
+        rows[key] = g
+    with open(TABLE_CSV, "w") as f:
+        f.write("\n".join(comments + [TABLE_HEADER] + [f"{k[0]},{k[1]},{k[2]:g},{k[3]:g},{k[4]:g},{k[5]:g},{g:.2f}" for k, g in sorted(rows.items())]) + "\n")
+    noise_text = f", pair noise k T_n {noise:g}" if noise > 0 else ", no pair noise"
+    return (f"These gamma(T, h) ({kernel} kernel, m {mass:g}{noise_text}) are rows of the table the `[units]` mapping uses, "
+            "`src/scene/surface_tension.csv`, written by this script from these runs"
+            + (f" (changed: {'; '.join(changed)})." if changed else " (unchanged)."))
 
 
 rows, table = [], {}
@@ -124,7 +167,8 @@ ax.set_xlim(left=0)
 ax.legend(fontsize=7)
 ax.set_title("Laplace law: p_c = p0 + gamma / R")
 fig.tight_layout()
-fig.savefig(figure_path("laplace.png"), dpi=110)
+figure = "laplace.png" if variant == "paper" else f"laplace-{variant}.png"
+fig.savefig(figure_path(figure), dpi=110)
 
 lines = ["| h | T | N | R | centre density | p_c |", "|---|---|---|---|---|---|"]
 for (h, t), v in sorted(table.items()):
@@ -134,14 +178,15 @@ fits = ["| h | T | gamma (Laplace slope) | p0 | R^2 | gamma from F(N) |", "|---|
 for (h, t), v in sorted(table.items()):
     gf = "-" if v["gamma_f"] is None else f"{v['gamma_f']:.3f}"
     fits.append(f"| {h} | {t} | {v['gamma']:.3f} | {v['p0']:.4f} | {v['r2']:.4f} | {gf} |")
-json.dump({f"{h},{t}": v["gamma"] for (h, t), v in table.items()}, open(f"{root}/laplace/gamma.json", "w"), indent=1)
+json.dump({f"{h},{t}": v["gamma"] for (h, t), v in table.items()}, open(f"{root}/{case_dir}/gamma.json", "w"), indent=1)
+table_note = write_surface_tension_table(model_of_runs(), table)
 counts = sorted({n for v in table.values() for n in v["n"]})
 text = (f"`input/validate/laplace.toml`: a disk of N = {', '.join(str(n) for n in counts)} particles (diameters 18.05-51.1 at spacing 0.8), "
         "3000 steps of damped relaxation at T, then 1000 isothermal steps; snapshots at 250-1000 averaged. "
         "R = sqrt(N/(pi rho_c)), p_c = mean vdW pressure within R/2. "
         "gamma from F(N): the model's isothermal free energy F = sum [T ln(rho/(1 - b rho)) - a rhoL] of each run's last "
         "snapshot, fitted as F = f N + beta sqrt(N) + c (`free_energy` in `scripts/validate/laplace.py`). "
-        "The Laplace gamma(T, h) are the table the `[units]` mapping uses (`SURFACE_TENSION_TABLE`, `src/scene/units.rs`).\n\n"
+        + table_note + "\n\n"
         "Fits:\n\n" + "\n".join(fits) + "\n\nRuns:\n\n" + "\n".join(lines))
 said = []
 for (h, t), v in sorted(table.items()):
@@ -149,5 +194,6 @@ for (h, t), v in sorted(table.items()):
         said.append(f"h {h}, T {t}: Laplace gamma {v['gamma']:.3f}, from F(N) {v['gamma_f']:.3f} ({100 * (v['gamma_f'] / v['gamma'] - 1):+.0f} %)")
     else:
         said.append(f"h {h}, T {t}: Laplace gamma {v['gamma']:.3f}")
-write_results(root, "laplace", "Laplace law and the surface tension table", rows, text, ["laplace.png"],
+title = "Laplace law and the surface tension table" + ("" if variant == "paper" else f": model variant {variant}")
+write_results(root, case_dir, title, rows, text, [figure],
               summary="two static measures of gamma: " + "; ".join(said) if said else "")

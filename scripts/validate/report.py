@@ -15,12 +15,35 @@ import subprocess
 import sys
 
 root, page = sys.argv[1], sys.argv[2]
-order = ["formation", "laplace", "oscillation", "coalescence", "impact", "sessile", "walls", "sweeps", "accuracy"]
+order = ["formation", "laplace", "oscillation", "coalescence", "impact", "sessile", "walls", "sweeps", "accuracy", "liquid"]
+# The Laplace case of each other model variant (scripts/validate.sh laplace), after the paper's.
+variants = sorted(os.path.basename(os.path.dirname(p)) for p in glob.glob(os.path.join(root, "laplace-*", "results.json")))
+order[2:2] = variants
 # The section titles of the cases, for carrying a case over from the previous page when
 # this generation did not run it (a long study can be rerun case by case).
 TITLES = {"formation": "Drop formation", "laplace": "Laplace law", "oscillation": "Small-amplitude oscillation",
           "coalescence": "Coalescence", "impact": "Impact at", "sessile": "Static contact angle",
-          "walls": "Wall strength", "sweeps": "Speed and viscosity sweeps", "accuracy": "Accuracy against cost"}
+          "walls": "Wall strength", "sweeps": "Speed and viscosity sweeps", "accuracy": "Accuracy against cost",
+          "liquid": "A liquid, not a polycrystal"}
+TITLES.update({v: f"Laplace law and the surface tension table: model variant {v[len('laplace-'):]}" for v in variants})
+
+
+def models(case):
+    """The model variants of a case's runs (kernel, particle mass, pair noise),
+    read from their scene.toml: a page whose cases ran with different
+    variants says so (the liquid case compares them on purpose)."""
+    import tomllib
+    found = set()
+    for path in glob.glob(os.path.join(root, case, "**", "scene.toml"), recursive=True):
+        try:
+            scene = tomllib.load(open(path, "rb"))
+        except (OSError, tomllib.TOMLDecodeError):
+            continue
+        m = scene.get("material", {})
+        noise = scene.get("pair_noise")
+        found.add(f"{m.get('kernel', 'lucy')} kernel, m {m.get('mass', 1.0):g}, "
+                  + (f"pair noise k T_n {noise['temperature']:g} (friction {noise.get('friction', 0.1):g})" if noise else "no pair noise"))
+    return sorted(found)
 # Old pages cited the specification outside the repository; its sections are in docs/model.md.
 SPEC = {"1": "1", "3": "3", "6": "8", "8": "20", "9": "21", "10": "22", "11": "23", "12": "24", "13": "25"}
 
@@ -98,7 +121,11 @@ for case in order:
     r = json.load(open(path))
     for row in r["rows"]:
         summary.append(f"| {case} | {row['quantity']} | {row['measured']} | {row['target']} | {row['verdict']} |")
-    body = [f"## {r['title']}", "", r["text"], ""]
+    body = [f"## {r['title']}", ""]
+    used = models(case)
+    if used:
+        body += [f"*Model of these runs (their scene.toml): {'; '.join(used)}.*", ""]
+    body += [r["text"], ""]
     for f in r["figures"]:
         body += [f"![{f}](figures/validation/{f})", ""]
     bodies += body

@@ -162,16 +162,26 @@ fn log_configuration<const D: usize>(setup: &Setup, physics: &Physics<D>, domain
         dec.skin
     );
     log::info!(
-        "mode: {}; liquid density at T0 = {:.4}; h = {}, H = {}",
+        "mode: {}; liquid density at T0 = {:.4}; {} kernel, h = {}, H = {}",
         if physics.energy_mode() {
             "energy (u integrated)"
         } else {
             "isothermal (thermostat)"
         },
         setup.rho_liquid,
+        physics.short.shape.name(),
         physics.short.h,
         physics.long.map(|l| l.h).unwrap_or(f64::NAN)
     );
+    if let Some(n) = &physics.pair_noise {
+        log::info!(
+            "pair noise: k T_n = {}, friction {}, amplitude sigma = {:.4e}, seed {}",
+            n.temperature,
+            n.friction,
+            n.amplitude(),
+            n.seed
+        );
+    }
     if let Some(u) = &setup.units {
         log::info!(
             "units: 1 length = {:.4e} m, 1 time = {:.4e} s; We {:.3}, Re {:.2}, Bo {:.4}; reduced U {:.4}, g {:.5}, nu {:.5} (model gamma {})",

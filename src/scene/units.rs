@@ -6,33 +6,114 @@
 //! gamma(T, h), and the length and time units follow from those.
 
 use super::SceneError;
+use crate::kernel::KernelShape;
+use std::sync::OnceLock;
 
-/// Model surface tension in reduced units, by (dimension, T, h).
-///
-/// Measured by the Laplace case of `scripts/validate.sh laplace` (docs/
-/// validation.md): 2D drops of 392-3196 particles relaxed at T with the
-/// beta viscosity and the anti-clumping core, centre pressure against 1/R,
-/// gamma = the slope (R^2 >= 0.97 for every entry). The reference code's
-/// fit recorded in docs/model.md §24 was 3.0 at (T 0.4, h 2.5); ours is 2.30.
-/// A second static measure, the excess free energy per perimeter, gives
-/// 2.61 there (docs/validation.md); the small-amplitude oscillation's
-/// period implies about 5 (the same page says why that one is not used).
-/// 3D has no entry yet: a 3D scene with `[units]` must give `units.model_surface_tension`.
-pub const SURFACE_TENSION_TABLE: &[(usize, f64, f64, f64)] = &[
-    (2, 0.3, 2.5, 2.98),
-    (2, 0.4, 2.5, 2.30),
-    (2, 0.5, 2.5, 1.88),
-    (2, 0.3, 3.0, 3.70),
-    (2, 0.4, 3.0, 2.94),
-    (2, 0.5, 3.0, 2.27),
-];
+/// One row of the model's surface-tension table: the model variant it was
+/// measured with and its gamma.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceTension {
+    pub dimension: usize,
+    pub kernel: KernelShape,
+    pub mass: f64,
+    /// k T_n of `[pair_noise]`, 0 without it.
+    pub noise_temperature: f64,
+    pub temperature: f64,
+    pub h: f64,
+    pub gamma: f64,
+}
 
-/// Look the model's gamma up for this dimension, temperature and h.
-pub fn model_surface_tension(dimension: usize, temperature: f64, h: f64) -> Option<f64> {
-    SURFACE_TENSION_TABLE
-        .iter()
-        .find(|(d, t, hh, _)| *d == dimension && (t - temperature).abs() < 1e-9 && (hh - h).abs() < 1e-9)
-        .map(|e| e.3)
+impl SurfaceTension {
+    /// The row's model variant in words, for messages and the log.
+    pub fn describe(&self) -> String {
+        let noise = if self.noise_temperature > 0.0 {
+            format!(", pair noise k T_n {}", self.noise_temperature)
+        } else {
+            String::new()
+        };
+        format!(
+            "(d {}, {} kernel, m {}{noise}, T {}, h {})",
+            self.dimension,
+            self.kernel.name(),
+            self.mass,
+            self.temperature,
+            self.h
+        )
+    }
+}
+
+/// The table, as `scripts/validate/laplace.py` writes it (`surface_tension.csv`
+/// beside this file, built into the binary): 2D drops at rest, centre pressure
+/// against 1/R, gamma = the slope (docs/validation.md, the Laplace case). The
+/// reference code's fit recorded in docs/model.md §24 was 3.0 at (T 0.4, h 2.5,
+/// Lucy). 3D has no entry yet: a 3D scene with `[units]` must give
+/// `units.model_surface_tension`.
+const TABLE_CSV: &str = include_str!("surface_tension.csv");
+
+const TABLE_HEADER: &str = "dimension,kernel,mass,noise_temperature,temperature,h,gamma";
+
+/// The rows of a table file: `#` comments, the header, then rows.
+pub fn parse_surface_tension(text: &str) -> Result<Vec<SurfaceTension>, String> {
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
+    match lines.next() {
+        Some(h) if h.trim() == TABLE_HEADER => {}
+        other => return Err(format!("header is {other:?}, not {TABLE_HEADER:?}")),
+    }
+    let mut rows = Vec::new();
+    for line in lines {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        let number = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok());
+        let kernel = match f.first().and(f.get(1)).copied() {
+            Some("lucy") => Some(KernelShape::Lucy),
+            Some("wendland") => Some(KernelShape::Wendland),
+            _ => None,
+        };
+        let row = (|| {
+            Some(SurfaceTension {
+                dimension: f.first()?.parse().ok()?,
+                kernel: kernel?,
+                mass: number(2)?,
+                noise_temperature: number(3)?,
+                temperature: number(4)?,
+                h: number(5)?,
+                gamma: number(6)?,
+            })
+        })();
+        match row {
+            Some(r) if f.len() == 7 && r.gamma > 0.0 => rows.push(r),
+            _ => return Err(format!("row {line:?} is not {TABLE_HEADER:?} with gamma > 0")),
+        }
+    }
+    if rows.is_empty() {
+        return Err("no rows".into());
+    }
+    Ok(rows)
+}
+
+/// The built-in table (empty if the file were malformed; a test checks it is not).
+pub fn surface_tension_table() -> &'static [SurfaceTension] {
+    static TABLE: OnceLock<Vec<SurfaceTension>> = OnceLock::new();
+    TABLE.get_or_init(|| parse_surface_tension(TABLE_CSV).unwrap_or_default())
+}
+
+/// The measured gamma of this model variant, if the table has it.
+pub fn model_surface_tension(
+    dimension: usize,
+    kernel: KernelShape,
+    mass: f64,
+    noise_temperature: f64,
+    temperature: f64,
+    h: f64,
+) -> Option<SurfaceTension> {
+    let same = |a: f64, b: f64| (a - b).abs() < 1e-9;
+    surface_tension_table().iter().copied().find(|e| {
+        e.dimension == dimension
+            && e.kernel == kernel
+            && same(e.mass, mass)
+            && same(e.noise_temperature, noise_temperature)
+            && same(e.temperature, temperature)
+            && same(e.h, h)
+    })
 }
 
 /// SI value of a "value unit" string for the quantity `kind`.
@@ -156,5 +237,32 @@ pub fn match_groups(
         bond,
         model_surface_tension: gamma,
         reduced_diameter,
+    }
+}
+
+#[cfg(test)]
+mod table_tests {
+    use super::*;
+
+    #[test]
+    fn the_built_in_surface_tension_table_parses() {
+        let t = parse_surface_tension(TABLE_CSV).expect("surface_tension.csv parses");
+        assert!(t
+            .iter()
+            .any(|e| e.kernel == KernelShape::Lucy && e.noise_temperature == 0.0));
+        assert_eq!(surface_tension_table(), t.as_slice());
+        let paper = model_surface_tension(2, KernelShape::Lucy, 1.0, 0.0, 0.4, 2.5).expect("the paper's row");
+        assert!(paper.gamma > 0.0);
+    }
+
+    #[test]
+    fn malformed_surface_tension_tables_are_refused() {
+        let h = TABLE_HEADER;
+        assert!(parse_surface_tension("a,b\n").is_err());
+        assert!(parse_surface_tension(&format!("{h}\n")).is_err());
+        assert!(parse_surface_tension(&format!("{h}\n2,lucy,1,0,0.4,2.5\n")).is_err());
+        assert!(parse_surface_tension(&format!("{h}\n2,cubic,1,0,0.4,2.5,2.3\n")).is_err());
+        assert!(parse_surface_tension(&format!("{h}\n2,lucy,1,0,0.4,2.5,-1\n")).is_err());
+        assert!(parse_surface_tension(&format!("{h}\n2,lucy,1,0,0.4,2.5,2.3\n")).is_ok());
     }
 }

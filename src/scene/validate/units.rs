@@ -4,7 +4,7 @@
 
 use super::checks::{err, positive, MAX_SPEED};
 use crate::scene::init::drop_particle_count;
-use crate::scene::schema::{Material, Scene, Units};
+use crate::scene::schema::{Scene, Units};
 use crate::scene::units::{self, Quantity, UnitMap};
 use crate::scene::SceneError;
 
@@ -64,7 +64,7 @@ fn match_units(scene: &Scene, u: &Units, rho_liquid: f64) -> Result<UnitMap, Sce
             positive("units.model_surface_tension", g)?;
             g
         }
-        None => measured_surface_tension(d, m)?,
+        None => measured_surface_tension(d, scene)?,
     };
     // Reduced diameter of the first drop from its particle count and the liquid density.
     let n = drop_particle_count(d, &scene.drops[0]) as f64;
@@ -115,25 +115,35 @@ fn match_units(scene: &Scene, u: &Units, rho_liquid: f64) -> Result<UnitMap, Sce
     Ok(map)
 }
 
-/// The model surface tension measured for this dimension, temperature and h.
-fn measured_surface_tension(d: usize, m: &Material) -> Result<f64, SceneError> {
-    units::model_surface_tension(d, m.temperature, m.h).ok_or_else(|| {
-        let known: Vec<String> = units::SURFACE_TENSION_TABLE
-            .iter()
-            .map(|e| format!("(d {}, T {}, h {})", e.0, e.1, e.2))
-            .collect();
-        err(
-            "units.model_surface_tension",
-            format!(
-                "no measured model surface tension for d = {d}, T = {}, h = {}",
-                m.temperature, m.h
-            ),
-            &format!(
-                "a scene at one of {} or an explicit units.model_surface_tension",
-                known.join(", ")
-            ),
-        )
-    })
+/// The model surface tension measured for this dimension and model variant
+/// (kernel, particle mass, pair-noise temperature, T and h).
+fn measured_surface_tension(d: usize, scene: &Scene) -> Result<f64, SceneError> {
+    let m = &scene.material;
+    let noise = scene.pair_noise.as_ref().map_or(0.0, |n| n.temperature);
+    units::model_surface_tension(d, m.kernel, m.mass, noise, m.temperature, m.h)
+        .map(|e| e.gamma)
+        .ok_or_else(|| {
+            let known: Vec<String> = units::surface_tension_table().iter().map(|e| e.describe()).collect();
+            let noise_text = if noise > 0.0 {
+                format!(", pair noise k T_n {noise}")
+            } else {
+                String::new()
+            };
+            err(
+                "units.model_surface_tension",
+                format!(
+                    "no measured model surface tension for d {d}, {} kernel, m {}{noise_text}, T {}, h {}",
+                    m.kernel.name(),
+                    m.mass,
+                    m.temperature,
+                    m.h
+                ),
+                &format!(
+                    "a scene at one of {} or an explicit units.model_surface_tension",
+                    known.join(", ")
+                ),
+            )
+        })
 }
 
 /// Write the derived values into the scene (so scene.toml is complete);
