@@ -15,6 +15,7 @@ pub mod eos;
 pub mod gravity;
 pub mod pair_noise;
 pub mod pressure;
+pub mod shifting;
 pub mod thermostat;
 pub mod viscosity;
 pub mod wall;
@@ -32,6 +33,7 @@ use eos::VdwEos;
 use gravity::Gravity;
 use nalgebra::{SMatrix, SVector};
 use pair_noise::{NoiseClock, PairNoise};
+use shifting::Shifting;
 use thermostat::Thermostat;
 use viscosity::Viscosity;
 use wall::Wall;
@@ -64,6 +66,8 @@ pub struct Physics<const D: usize> {
     pub conduction: Option<Conduction>,
     pub thermostat: Option<Thermostat>,
     pub pair_noise: Option<PairNoise>,
+    /// Particle shifting, applied by `Simulation::step` after the closing kick.
+    pub shifting: Option<Shifting>,
 }
 
 impl<const D: usize> Physics<D> {
@@ -114,6 +118,11 @@ impl<const D: usize> Physics<D> {
                 friction: n.friction,
                 seed: n.seed,
             }),
+            shifting: scene.shifting.as_ref().map(|s| Shifting {
+                coefficient: s.coefficient,
+                max_fraction: s.max_fraction,
+                surface: s.surface,
+            }),
         }
     }
 
@@ -130,6 +139,7 @@ impl<const D: usize> Physics<D> {
             (self.conduction.is_some(), Conduction::NAME),
             (self.thermostat.is_some(), Thermostat::NAME),
             (self.pair_noise.is_some(), PairNoise::NAME),
+            (self.shifting.is_some(), Shifting::NAME),
         ];
         names.extend(flags.iter().filter(|f| f.0).map(|f| f.1));
         names
@@ -268,6 +278,47 @@ impl<const D: usize> Physics<D> {
             let temperature = (p.internal_energy[i] + self.eos.a * rho_star) / self.heat_capacity;
             p.temperature[i] = temperature;
             p.pressure[i] = self.eos.repulsive_pressure(p.density[i], temperature);
+        }
+    }
+
+    /// C_i = sum_j (m_j/rho_j) W_ij(h) (self term included) and grad C_i =
+    /// sum_j (m_j/rho_j) grad_i W_ij(h) of owned fluid particle i, over its
+    /// short fluid neighbours in the canonical order (`physics::shifting`).
+    /// Reads the densities of pass 1 (ghosts' after its exchange).
+    pub fn concentration(&self, p: &Particles<D>, nl: &NeighborList, i: usize) -> (f64, SVector<f64, D>) {
+        let h2 = self.short.h * self.short.h;
+        let xi = p.position[i];
+        let mut c = Shifting::concentration_pair(p.mass[i], p.density[i], self.short.w0());
+        let mut grad_c = SVector::<f64, D>::zeros();
+        for &j in nl.short(i) {
+            let j = j as usize;
+            let x_ij = xi - p.position[j];
+            let r2 = x_ij.norm_squared();
+            if r2 < h2 {
+                let r = r2.sqrt();
+                c += Shifting::concentration_pair(p.mass[j], p.density[j], self.short.w_inside(r));
+                let grad_w = x_ij * self.short.dwdr_over_r_inside(r);
+                grad_c += Shifting::gradient_pair(p.mass[j], p.density[j], &grad_w);
+            }
+        }
+        (c, grad_c)
+    }
+
+    /// The shifting pass (only with `[shifting]`): the shift dr_i of every
+    /// owned particle into `shift` (zero for wall and excluded particles and
+    /// at the free surface), from the state of the last force evaluation.
+    /// It writes nothing into the particles; `Simulation::step` applies it.
+    pub fn shifting_pass(&self, p: &Particles<D>, nl: &NeighborList, shift: &mut Vec<SVector<f64, D>>) {
+        shift.clear();
+        shift.resize(p.n_owned, SVector::zeros());
+        let Some(shifting) = &self.shifting else { return };
+        let h = self.short.h;
+        for (i, dr) in shift.iter_mut().enumerate() {
+            if p.kind[i] != Kind::Fluid {
+                continue;
+            }
+            let (c, grad_c) = self.concentration(p, nl, i);
+            *dr = shifting.shift(h, c, &grad_c);
         }
     }
 

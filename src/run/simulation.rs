@@ -153,6 +153,9 @@ pub struct Simulation<'d, const D: usize> {
     /// Reused buffers for the half-step v and u of `step`.
     half_velocity: Vec<SVector<f64, D>>,
     half_energy: Vec<f64>,
+    /// Reused buffer of the step's particle shifts (`[shifting]` only): made
+    /// from the state at the end of each step and used at once, never kept.
+    shift: Vec<SVector<f64, D>>,
     /// This rank's first bad particle after the last step (`close_step`).
     pub failure: Option<StateFailure>,
     /// This rank's requests for the end-of-step reduction.
@@ -224,6 +227,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             rebuild_next: true,
             half_velocity: Vec::new(),
             half_energy: Vec::new(),
+            shift: Vec::new(),
             failure: None,
             local_requests: Requests::default(),
             requests: Requests::default(),
@@ -487,6 +491,33 @@ impl<'d, const D: usize> Simulation<'d, D> {
         self.timers.force_pass += secs(t5, t6);
     }
 
+    /// `[shifting]`: move the owned fluid particles by their shifts
+    /// (`Physics::shifting_pass`), computed from the positions and densities
+    /// of this step's force evaluation; velocities and u are unchanged.
+    /// Before `close_step`, so the skin test and the state checks see the
+    /// moved particles. The densities, pressures and forces kept until the
+    /// next evaluation are those of the positions before the shift.
+    ///
+    /// The step itself would need no exchange (the next step's halo update
+    /// refreshes the ghosts before anything reads them), but the diagnostics
+    /// measured between steps read ghost positions (the core potential of
+    /// pairs across a slab face): without this halo update they would see
+    /// the ghosts unshifted and differ from the serial run's.
+    fn shift_particles(&mut self) {
+        let mut shift = std::mem::take(&mut self.shift);
+        self.physics.shifting_pass(&self.particles, &self.neighbors, &mut shift);
+        let p = &mut self.particles;
+        for (i, dr) in shift.iter().enumerate() {
+            if p.kind[i] == Kind::Fluid {
+                p.position[i] += dr;
+            }
+        }
+        self.shift = shift;
+        let clock = Instant::now();
+        self.decomposition.update_halo(self.domain, &mut self.particles);
+        self.timers.communication += clock.elapsed().as_secs_f64();
+    }
+
     /// One kick-drift-kick step of length `self.dt`. Forces are evaluated
     /// with the predicted velocity v_{n+1/2} + dt/2 a_n (and u likewise), so
     /// velocity-dependent terms see a second-order estimate of v_{n+1}.
@@ -528,6 +559,9 @@ impl<'d, const D: usize> Simulation<'d, D> {
         if energy_mode {
             // T and p_s were evaluated from the predicted u; report the corrected one.
             self.physics.refresh_temperature(&mut self.particles);
+        }
+        if self.physics.shifting.is_some() {
+            self.shift_particles();
         }
         self.time += dt;
         self.step += 1;

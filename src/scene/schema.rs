@@ -82,6 +82,7 @@ pub struct Scene {
     pub conduction: Option<ConductionSection>,
     pub thermostat: Option<ThermostatSection>,
     pub pair_noise: Option<PairNoiseSection>,
+    pub shifting: Option<ShiftingSection>,
     pub units: Option<Units>,
 }
 
@@ -512,6 +513,36 @@ fn default_noise_friction() -> f64 {
 
 fn default_one_u64() -> u64 {
     1
+}
+
+/// `[shifting]`: the Fickian particle shifting of physics/shifting.rs
+/// (docs/model.md §27). Not conservative: it moves particles without a force.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShiftingSection {
+    /// A, dimensionless: every step each particle moves by -A h^2 grad C
+    /// (0 < A <= 0.5; default 0.01).
+    #[serde(default = "default_shifting_coefficient")]
+    pub coefficient: f64,
+    /// The largest shift per step as a fraction of h (0 < f <= 0.5; default 0.05).
+    #[serde(default = "default_shifting_max_fraction")]
+    pub max_fraction: f64,
+    /// Particles whose concentration C is below this are at the free surface
+    /// and not shifted (the bulk has C about 1; 0 < value <= 1; default 0.9).
+    #[serde(default = "default_shifting_surface")]
+    pub surface: f64,
+}
+
+fn default_shifting_coefficient() -> f64 {
+    0.01
+}
+
+fn default_shifting_max_fraction() -> f64 {
+    0.05
+}
+
+fn default_shifting_surface() -> f64 {
+    0.9
 }
 
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]

@@ -131,8 +131,9 @@ pub fn relax_drop<const D: usize>(
 /// Everything that enters the relaxation of `drop`, as text: the code's
 /// version and commit, the dimension, the material, the lattice, the
 /// relaxation's own keys, the density stop, the layout and the fluid
-/// effects (the wall, gravity, conduction and thermostat are off while a
-/// drop relaxes). The layout changes no result, but costs nothing to key.
+/// effects, shifting included (the wall, gravity, conduction and thermostat
+/// are off while a drop relaxes). The layout changes no result, but costs
+/// nothing to key.
 pub fn relaxation_key(scene: &Scene, drop: &Drop, relax: &Relax, rho_liquid: f64) -> String {
     let table = match toml::Value::try_from(scene) {
         Ok(toml::Value::Table(t)) => t,
@@ -154,6 +155,7 @@ pub fn relaxation_key(scene: &Scene, drop: &Drop, relax: &Relax, rho_liquid: f64
         "artificial_viscosity",
         "anti_clumping",
         "pair_noise",
+        "shifting",
     ] {
         if let Some(v) = table.get(section) {
             key.insert(section.into(), v.clone());

@@ -85,6 +85,16 @@ fn formation_is_identical_on_1_to_4_ranks() {
     }
 }
 
+/// Particle shifting (`[shifting]`): owned particles move after the closing
+/// kick, and the diagnostics between steps read the ghosts' positions, so
+/// the halo is refreshed after the shift. The formation run's settings
+/// (faces moved every 10 steps, lists rebuilt every step).
+#[test]
+fn formation_with_shifting_is_identical_on_1_and_2_ranks() {
+    let sets: Vec<&str> = FORMATION.iter().copied().chain(["shifting.coefficient=0.01"]).collect();
+    check_contract("shifting", "formation.toml", &sets, &[2]);
+}
+
 /// Energy mode with heat conduction: the heat flux Q is a third exchange.
 #[test]
 fn coalescence_is_identical_on_1_to_4_ranks() {

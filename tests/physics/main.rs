@@ -1,8 +1,9 @@
 //! The physics room (src/physics/, src/kernel.rs, src/neighbors.rs,
 //! src/integrate.rs, src/diagnostics.rs), against docs/model.md: kernel
 //! normalisation, EOS numbers, neighbour search, pair antisymmetry, the
-//! integrator's kick, drift and step limits, the diagnostics' sums, and
-//! momentum and energy conservation through the solver's step.
+//! integrator's kick, drift and step limits, the diagnostics' sums,
+//! momentum and energy conservation through the solver's step, and what
+//! particle shifting moves and does not conserve.
 //!
 //! Every test prints the number it checks (run with `--nocapture` to see them).
 
@@ -16,6 +17,7 @@ mod integrate;
 mod kernel;
 mod neighbours;
 mod pairs;
+mod shifting;
 
 use dropmpi::kernel::Kernel;
 use dropmpi::particles::Particles;
@@ -47,6 +49,7 @@ fn bare_physics<const D: usize>() -> Physics<D> {
         conduction: None,
         thermostat: None,
         pair_noise: None,
+        shifting: None,
     }
 }
 

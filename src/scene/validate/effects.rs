@@ -1,5 +1,5 @@
 //! The effects' sections: `[viscosity]`, `[artificial_viscosity]`,
-//! `[anti_clumping]`, `[conduction]`, `[thermostat]`, `[pair_noise]` and `[gravity]`
+//! `[anti_clumping]`, `[conduction]`, `[thermostat]`, `[pair_noise]`, `[shifting]` and `[gravity]`
 //! (`[wall]` has its own file).
 
 use super::checks::{err, non_negative, positive};
@@ -71,6 +71,26 @@ pub(super) fn effects(scene: &Scene, h: f64, t_c: f64) -> Result<(), SceneError>
             ));
         }
     }
+    if let Some(s) = &scene.shifting {
+        within(
+            "shifting.coefficient",
+            s.coefficient,
+            0.5,
+            "0 < A <= 0.5 (the shift per step is -A h^2 grad C)",
+        )?;
+        within(
+            "shifting.max_fraction",
+            s.max_fraction,
+            0.5,
+            "0 < max_fraction <= 0.5 (the largest shift per step in units of h)",
+        )?;
+        within(
+            "shifting.surface",
+            s.surface,
+            1.0,
+            "0 < surface <= 1 (the concentration C below which a particle is not shifted; the bulk has C about 1)",
+        )?;
+    }
     Ok(())
 }
 
@@ -82,4 +102,13 @@ pub(super) fn gravity(scene: &Scene) -> Result<(), SceneError> {
         }
     }
     Ok(())
+}
+
+/// A value in (0, max], or the one-line error naming the key and the range.
+fn within(key: &str, value: f64, max: f64, allowed: &str) -> Result<(), SceneError> {
+    if value > 0.0 && value <= max {
+        Ok(())
+    } else {
+        Err(err(key, format!("{value} is not in (0, {max}]"), allowed))
+    }
 }
