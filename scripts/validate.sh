@@ -195,6 +195,9 @@ declare -A liquid_variant=(
   # scaled by sqrt(0.5) (the same lattice density and core per unit volume).
   [neighbours2]="material.mass=0.5 drop.*.spacing=0.5657 anti_clumping.range=0.495"
 )
+# The variant input/impact.toml ships with (docs/validation.md, the liquid case):
+# its gamma(T, h) is measured by the Laplace case too.
+impact_variant=noise0.005-f0.02
 # liquid_sets VARIANT NDROPS: the variant's keys as --set arguments, drop.*. once per drop.
 liquid_sets() {
   local kv k keys

@@ -34,7 +34,7 @@
 //!
 //! Per step, not per time: over a time t the particles move about
 //! (t/dt) A h^2 |grad C|, a diffusivity A h^2/dt (6.25 at A 0.01, h 2.5,
-//! dt 0.01). At the default A the formation drop heats up markedly
+//! dt 0.01). At A = 0.01 the formation drop heats up markedly
 //! (docs/model.md §27 has the measured numbers).
 //!
 //! Determinism: the shift is a gather over the canonical neighbour order,

@@ -521,7 +521,7 @@ fn default_one_u64() -> u64 {
 #[serde(deny_unknown_fields)]
 pub struct ShiftingSection {
     /// A, dimensionless: every step each particle moves by -A h^2 grad C
-    /// (0 < A <= 0.5; default 0.01).
+    /// (0 < A <= 0.5; default 0.001).
     #[serde(default = "default_shifting_coefficient")]
     pub coefficient: f64,
     /// The largest shift per step as a fraction of h (0 < f <= 0.5; default 0.05).
@@ -534,7 +534,7 @@ pub struct ShiftingSection {
 }
 
 fn default_shifting_coefficient() -> f64 {
-    0.01
+    0.001
 }
 
 fn default_shifting_max_fraction() -> f64 {

@@ -18,8 +18,8 @@ use crate::{bare_physics, physics_2d};
 /// The zero shift.
 const Z: SVector<f64, 2> = SVector::<f64, 2>::new(0.0, 0.0);
 
-/// The scene defaults: A = 0.01, f = 0.05, surface 0.9.
-const DEFAULTS: Shifting = Shifting {
+/// Ten times the default A (0.01, the value of the measurements in docs/model.md §27), f = 0.05, surface 0.9.
+const STRONG: Shifting = Shifting {
     coefficient: 0.01,
     max_fraction: 0.05,
     surface: 0.9,
@@ -28,7 +28,7 @@ const DEFAULTS: Shifting = Shifting {
 #[test]
 fn the_shift_is_limited_and_zero_at_the_surface() {
     let h = 2.5;
-    let s = DEFAULTS;
+    let s = STRONG;
     // Small gradient: -A h^2 grad C exactly.
     let g = SVector::<f64, 2>::new(0.3, -0.4);
     let dr = s.shift(h, 1.0, &g);
@@ -64,7 +64,7 @@ fn a_uniform_lattice_interior_is_not_shifted() {
     // so all their rho_j are the lattice's and grad C = 0 by symmetry.
     let (n, s) = (30usize, 0.8);
     let physics = Physics {
-        shifting: Some(DEFAULTS),
+        shifting: Some(STRONG),
         ..physics_2d(false, None, None, false, Some(0.4))
     };
     let h = physics.short.h;
@@ -143,7 +143,7 @@ fn angular_momentum(p: &Particles<2>) -> f64 {
 fn one_shifted_step_of_a_perturbed_drop() {
     // The formation physics (attraction, beta 1, anti-clumping core,
     // isothermal T 0.4) on a disk near the liquid's density, jittered.
-    let shifting = DEFAULTS;
+    let shifting = STRONG;
     let plain_physics: Physics<2> = physics_2d(true, None, Some(1.0), true, Some(0.4));
     let shifted_physics = Physics {
         shifting: Some(shifting),

@@ -8,6 +8,7 @@
 mod support;
 
 mod health;
+mod liquid;
 mod setup;
 mod stress;
 mod validation;

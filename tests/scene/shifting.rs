@@ -18,7 +18,7 @@ fn validated(sets: &[&str]) -> Result<validate::Setup, SceneError> {
 fn shifting_out_of_range_is_refused_in_one_line() {
     let setup = validated(&[]).expect("[shifting] with its defaults is valid");
     let s = setup.scene.shifting.as_ref().expect("the section is kept");
-    assert_eq!((s.coefficient, s.max_fraction, s.surface), (0.01, 0.05, 0.9));
+    assert_eq!((s.coefficient, s.max_fraction, s.surface), (0.001, 0.05, 0.9));
     for ok in [
         "shifting.coefficient=0.5",
         "shifting.coefficient=1e-6",
