@@ -181,7 +181,7 @@ case_accuracy() {
 # LIQUID_VARIANTS="paper wendland" picks some (default: all, in this order,
 # cheapest first). A variant is its list of --set key=value; `drop.*.` stands
 # for every drop of the scene (coalescence has two).
-liquid_variant_names=(paper noise0.005 noise0.005-f0.02 noise0.002-f0.02 wendland wendland-noise neighbours2)
+liquid_variant_names=(paper noise0.005 noise0.005-f0.02 noise0.002-f0.02 noise0.02-f0.02 wendland wendland-noise neighbours2 shifting)
 declare -A liquid_variant=(
   [paper]=""                                   # Lucy kernel, the paper's model
   # Weak pair noise ([pair_noise], physics/pair_noise.rs; the section is made by --set):
@@ -189,15 +189,20 @@ declare -A liquid_variant=(
   [noise0.005]="pair_noise.temperature=0.005"
   [noise0.005-f0.02]="pair_noise.temperature=0.005 pair_noise.friction=0.02"
   [noise0.002-f0.02]="pair_noise.temperature=0.002 pair_noise.friction=0.02"
+  # The impact's choice: with the beta viscosity and water's viscosity of the
+  # impact scene the kinetic temperature stays well below k T_n (0.005 froze there).
+  [noise0.02-f0.02]="pair_noise.temperature=0.02 pair_noise.friction=0.02"
   [wendland]='material.kernel="wendland"'      # Wendland C2 kernel
   [wendland-noise]='material.kernel="wendland" pair_noise.temperature=0.005 pair_noise.friction=0.02'
   # Twice the neighbours at fixed h and H: half the mass, spacing and core range
   # scaled by sqrt(0.5) (the same lattice density and core per unit volume).
   [neighbours2]="material.mass=0.5 drop.*.spacing=0.5657 anti_clumping.range=0.495"
+  # Fickian particle shifting at its default A = 0.001 per step ([shifting], physics/shifting.rs).
+  [shifting]="shifting.coefficient=0.001"
 )
 # The variant input/impact.toml ships with (docs/validation.md, the liquid case):
 # its gamma(T, h) is measured by the Laplace case too.
-impact_variant=noise0.005-f0.02
+impact_variant=noise0.02-f0.02
 # liquid_sets VARIANT NDROPS: the variant's keys as --set arguments, drop.*. once per drop.
 liquid_sets() {
   local kv k keys
@@ -230,6 +235,10 @@ case_liquid() {
     # t = 500 with snapshots every 50: the start and the end for the crossing.
     "coalescence|2|input/validate/liquid-coalescence.toml"
     "mode2-d51.1|1|$l --set drop.0.diameter=51.1 --set run.end_time=1500"
+    # At rest with the impact scene's dissipation: the beta viscosity and about
+    # water's viscosity (input/impact.toml's, 0.04): they cool the particles'
+    # motion that the noise keeps, so the noise a liquid needs is larger there.
+    "rest-impact-d36.1|1|$l --set drop.0.stretch=1.0 --set run.end_time=300 --set output.snapshot_every=2000 --set artificial_viscosity={} --set artificial_viscosity.beta=1.0 --set viscosity.shear=0.04"
   )
   local spec name drops args
   for spec in "${runs[@]}"; do

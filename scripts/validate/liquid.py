@@ -54,7 +54,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from common import analysis_of, centre_radius, figure_path, run_cost, scene, verdict, write_results  # noqa: E402
+from common import REPO, analysis_of, centre_radius, figure_path, run_cost, scene, verdict, write_results  # noqa: E402
 from droptools.snapshots import fluid, read_snapshot, snapshot_paths  # noqa: E402
 
 root = sys.argv[1]
@@ -62,6 +62,8 @@ RADII = ("mode2-d25.5", "mode2-d36.1", "mode2-d51.1")
 MAIN = "mode2-d36.1"
 SMALL = "stretch1.02-d36.1"
 COAL = "coalescence"
+# At rest with the impact scene's dissipation (beta 1, eta 0.04), to t = 300.
+REST_IMPACT = "rest-impact-d36.1"
 # The order of the variants in the tables (scripts/validate.sh's, cheapest first); any other
 # directory found is appended in name order.
 ORDER = ["paper", "wendland", "noise", "wendland-noise", "neighbours2"]
@@ -425,6 +427,14 @@ for v in variants():
                              verdict=verdict(res["psi4"] < PSI6_MAX)))
         else:
             rows.append(dict(quantity=f"{v}: bulk median \\|psi6\\|", measured=f"dropmpi analyse refused: {why}", target=f"< {PSI6_MAX}", verdict="**miss**"))
+    # --- psi6 at rest under the impact scene's dissipation
+    if has_run(f"{base}/{REST_IMPACT}"):
+        a, why = analysis_of(f"{base}/{REST_IMPACT}")
+        if a is not None:
+            res["psi6_impact"] = a["order"]["psi6_median_last"]
+            rows.append(dict(quantity=f"{v}: bulk median \\|psi6\\| at rest with the impact's dissipation (beta 1, eta 0.04; {REST_IMPACT}, t {a['run']['end_time']:.0f})",
+                             measured=f"{res['psi6_impact']:.3f}", target=f"< {PSI6_MAX}",
+                             verdict=verdict(res["psi6_impact"] < PSI6_MAX)))
     # --- coalescence
     out = f"{base}/{COAL}"
     if has_run(out):
@@ -469,6 +479,56 @@ for v in variants():
 
 if not found:
     sys.exit(f"liquid: no variant directory under {root}/liquid (scripts/validate.sh liquid makes them)")
+
+
+# --- defaults by measurement: which variants reach every target, the cheapest of them,
+# and whether it is the one input/impact.toml ships with.
+def impact_variant():
+    """The variant whose keys input/impact.toml has (its kernel, mass and [pair_noise])."""
+    import tomllib
+    impact = tomllib.load(open(os.path.join(REPO, "input", "impact.toml"), "rb"))
+    noise = impact.get("pair_noise", {})
+    want = {"material.kernel": impact.get("material", {}).get("kernel", "lucy"),
+            "pair_noise.temperature": noise.get("temperature"), "pair_noise.friction": noise.get("friction") if noise else None,
+            "shifting": "shifting" in impact}
+    for v in found:
+        sc = scene(f"{root}/liquid/{v}/{MAIN}") if has_run(f"{root}/liquid/{v}/{MAIN}") else {}
+        pn = sc.get("pair_noise", {})
+        got = {"material.kernel": sc.get("material", {}).get("kernel", "lucy"),
+               "pair_noise.temperature": pn.get("temperature"), "pair_noise.friction": pn.get("friction") if pn else None,
+               "shifting": "shifting" in sc}
+        if sc and float(sc.get("material", {}).get("mass", 1.0)) == float(impact.get("material", {}).get("mass", 1.0)) and got == want:
+            return v
+    return None
+
+
+# The issue's targets (psi6 at rest, implied gamma, damping, q at rest after 1.05,
+# interdiffusion) and psi4 (a square crystal is no liquid either); the period
+# exponent and the 1.02 stretch are diagnostics beside them.
+TARGETS = ("gamma implied", "damping rate", "after the stretch 1.05", "psi6\\| at the end", "psi6\\| at rest with the impact", "psi4", "interdiffusion")
+complete = {}
+for v in found:
+    judged = [r for r in rows if r["quantity"].startswith(f"{v}:") and not r["verdict"].startswith("reported")
+              and any(t in r["quantity"] for t in TARGETS)]
+    complete[v] = (len(judged), sum(1 for r in judged if r["verdict"].startswith("pass")))
+full = [v for v, (n, k) in complete.items() if n and n == k]
+cost_of = {v: found[v].get("cost", {}).get("entries", float("nan")) for v in found}
+shipped = impact_variant()
+ranking = ", ".join(f"{v} {k} of {n}" for v, (n, k) in complete.items())
+if full:
+    # Cost: list entries per particle-step (the work), then the measured rate (noisy on a shared machine).
+    cheapest = min(full, key=lambda v: (round(cost_of[v]), -found[v].get("cost", {}).get("rate", 0.0)))
+    choice = f"every target: {', '.join(full)}; the cheapest (list entries per particle-step) is {cheapest}"
+else:
+    top = max(complete[v][1] / max(complete[v][0], 1) for v in complete)
+    best = [v for v in complete if complete[v][1] / max(complete[v][0], 1) == top]
+    cheapest = None
+    choice = "no variant reaches every target; the most passes: " + ", ".join(f"{v} ({complete[v][1]} of {complete[v][0]})" for v in best)
+rows.append(dict(quantity="defaults by measurement: the variant input/impact.toml ships with",
+                 measured=f"{shipped or 'none of the variants measured here'}; passes per variant: {ranking}; {choice}",
+                 target="the cheapest variant that reaches every target above (gamma, damping, q after 1.05, psi6, psi4, interdiffusion)",
+                 verdict=verdict(shipped is not None and (shipped == cheapest or (cheapest is None and shipped in complete
+                                 and complete[shipped][1] == max(k for _, k in complete.values()))))))
 
 # --- figure: q(t) per variant (rows) and radius (columns), then |psi6| and crossing per variant
 vs = list(found)

@@ -41,7 +41,7 @@ fn psi6_at_rest(name: &str, model: &[String]) -> f64 {
     .map(|s| s.to_string())
     .collect();
     sets.extend(model.iter().cloned());
-    support::run_expecting(2, &scene("validate/liquid.toml"), &sets, &out, &[], 0);
+    support::run_expecting(1, &scene("validate/liquid.toml"), &sets, &out, &[], 0);
     let a = analyse_dir(&out, &Options::default()).unwrap();
     a.order.psi6_median_last.expect("a bulk psi6")
 }
