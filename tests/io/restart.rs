@@ -275,3 +275,41 @@ fn a_run_with_excluded_particles_restarts() {
     }
     assert_eq!(a.column::<u8>("kind"), b.column::<u8>("kind"));
 }
+
+/// Pair noise (`[pair_noise]`) keys its numbers by (seed, step, ids): a
+/// restart on another rank count continues with the same numbers, so it ends
+/// with the bits of the run that was not stopped.
+#[test]
+fn a_run_with_pair_noise_restarts_bit_for_bit() {
+    let dir = scratch("noise");
+    let sets = [
+        "run.steps=300",
+        "output.snapshot_every=100",
+        "output.diagnostics_every=10",
+        "checkpoint.every_steps=200",
+        "pair_noise.temperature=0.02",
+    ];
+    let straight = dir.join("straight");
+    run_expecting(1, &scene("formation.toml"), &sets, &straight, &[], 0);
+    let at = checkpoint_step(&straight);
+    assert!((200..300).contains(&at), "checkpoint at step {at}");
+    let restarted = dir.join("restarted");
+    support::copy_dir(&straight, &restarted);
+    // The snapshots after the checkpoint must come from the restart, not the copy.
+    let removed = snapshot_names(&restarted)
+        .into_iter()
+        .filter(|n| {
+            n.ends_with(".h5")
+                && n.trim_start_matches("snap_")
+                    .trim_end_matches(".h5")
+                    .parse::<u64>()
+                    .unwrap()
+                    > at
+        })
+        .inspect(|n| std::fs::remove_file(restarted.join("snapshots").join(n)).unwrap())
+        .count();
+    assert!(removed > 0, "no snapshot after the checkpoint at step {at}");
+    let ckpt = restarted.join("checkpoint.h5").display().to_string();
+    run_expecting(2, &scene("formation.toml"), &sets, &restarted, &["--restart", &ckpt], 0);
+    assert_same_end(&straight, &restarted, at, "pair noise, 1 rank, restart on 2");
+}
