@@ -481,6 +481,23 @@ if not found:
     sys.exit(f"liquid: no variant directory under {root}/liquid (scripts/validate.sh liquid makes them)")
 
 
+# --- the shipped impact at its end (scripts/validate.sh impact, D 79.2)
+impact_out = f"{root}/impact/d79.2"
+if os.path.isfile(f"{impact_out}/scene.toml"):
+    a, why = analysis_of(impact_out)
+    sc = scene(impact_out)
+    pn = sc.get("pair_noise")
+    model = (f"{sc.get('material', {}).get('kernel', 'lucy')} kernel, "
+             + (f"pair noise k T_n {pn['temperature']:g}, friction {pn.get('friction', 0.1):g}" if pn else "no pair noise"))
+    if a is not None and a["order"]["psi6_median_last"] is not None:
+        last = a["order"]["psi6_median_last"]
+        rows.append(dict(quantity=f"input/impact.toml (D 79.2, {model}): bulk median \\|psi6\\| of the main drop at the end",
+                         measured=f"{last:.3f} (first snapshot {a['order']['psi6_median_first']:.3f})",
+                         target=f"< {PSI6_MAX}", verdict=verdict(last < PSI6_MAX)))
+    else:
+        rows.append(dict(quantity=f"input/impact.toml (D 79.2, {model}): bulk median \\|psi6\\| at the end",
+                         measured=f"no analysis: {why}", target=f"< {PSI6_MAX}", verdict="**miss**"))
+
 # --- defaults by measurement: which variants reach every target, the cheapest of them,
 # and whether it is the one input/impact.toml ships with.
 def impact_variant():
