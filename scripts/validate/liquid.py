@@ -487,15 +487,15 @@ if os.path.isfile(f"{impact_out}/scene.toml"):
     a, why = analysis_of(impact_out)
     sc = scene(impact_out)
     pn = sc.get("pair_noise")
-    model = (f"{sc.get('material', {}).get('kernel', 'lucy')} kernel, "
+    impact_model = (f"{sc.get('material', {}).get('kernel', 'lucy')} kernel, "
              + (f"pair noise k T_n {pn['temperature']:g}, friction {pn.get('friction', 0.1):g}" if pn else "no pair noise"))
     if a is not None and a["order"]["psi6_median_last"] is not None:
         last = a["order"]["psi6_median_last"]
-        rows.append(dict(quantity=f"input/impact.toml (D 79.2, {model}): bulk median \\|psi6\\| of the main drop at the end",
+        rows.append(dict(quantity=f"input/impact.toml (D 79.2, {impact_model}): bulk median \\|psi6\\| of the main drop at the end",
                          measured=f"{last:.3f} (first snapshot {a['order']['psi6_median_first']:.3f})",
                          target=f"< {PSI6_MAX}", verdict=verdict(last < PSI6_MAX)))
     else:
-        rows.append(dict(quantity=f"input/impact.toml (D 79.2, {model}): bulk median \\|psi6\\| at the end",
+        rows.append(dict(quantity=f"input/impact.toml (D 79.2, {impact_model}): bulk median \\|psi6\\| at the end",
                          measured=f"no analysis: {why}", target=f"< {PSI6_MAX}", verdict="**miss**"))
 
 # --- defaults by measurement: which variants reach every target, the cheapest of them,
@@ -648,7 +648,11 @@ text = (f"`input/validate/liquid.toml`: a relaxed 2D drop (T 0.4, h 2.5, isother
         "does not mean liquid; the end value is the measure. Interdiffusion: particles on the other side of the mid-plane at "
         f"the end than at the start; the {100 * CROSS_MIN:.0f} % threshold is three times what the interface row of a drop that "
         "does not mix gives, an r.m.s. diffusive displacement of five neighbour distances (CROSS_MIN in the script).\n\n" + "\n".join(detail_head + detail) +
-        "\n\nCost per run (2 ranks; loop seconds and rates from each log's end line, job seconds from `<run>.cost.json`; "
+        "\n\nChoosing the impact's variant: no variant reaches every target, so the row 'defaults by measurement' is judged "
+        "against the variants with the most passes. The pair-noise friction is a viscosity (about 0.8 gamma, docs/model.md "
+        "§11): a variant that passes more rows with friction 0.1 adds about twice water's viscosity to the impact, "
+        "which its own damping rows show; the shipped variant is the weakest noise that stays liquid with the impact's "
+        "dissipation at friction 0.02.\n\nCost per run (2 ranks; loop seconds and rates from each log's end line, job seconds from `<run>.cost.json`; "
         "list entries per particle: neighbour-list entries visited per particle-step, r < H plus the skin):\n\n" +
         "\n".join(cost_head + costs))
 write_results(root, "liquid", "A liquid, not a polycrystal (issue 13)", rows, text, ["liquid.png"], summary="; ".join(summary) if len(summary) == 1 else " | ".join(summary))
