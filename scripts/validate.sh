@@ -13,7 +13,7 @@
 #   REUSE=1 scripts/validate.sh ...     analyse existing runs again
 #
 # Cases: formation laplace oscillation coalescence impact sweeps sessile walls
-# accuracy liquid (oscillation, coalescence, accuracy and liquid use the gamma
+# accuracy liquid wetting angles hysteresis (oscillation, coalescence, accuracy and liquid use the gamma
 # that laplace measures; accuracy also writes docs/accuracy-cost.md; liquid runs
 # every model variant of issue 13, LIQUID_VARIANTS="paper wendland" some,
 # about 35 minutes for all five)
@@ -252,8 +252,64 @@ case_liquid() {
   $py scripts/validate/liquid.py "$root"
 }
 
+# The wetting wall (docs/model.md, the wetting wall): sessile drops with
+# gravity off (input/validate/wetting.toml, the impact's liquid and wall core)
+# at each a_w/a of WETTING_AW for each wall shape of WETTING_WALLS, at D 39.6
+# (end time 1000: the angle has settled by t 400); wetting.py fits the angles
+# and writes src/scene/contact_angle.csv (rebuild the binary before the angles
+# case, which uses the table and checks it at D 79.2 too). WETTING_AW_LARGE
+# adds D 79.2 runs (end 2000; about 10 minutes each on 2 cores) to the report.
+case_wetting() {
+  local shape x
+  for shape in ${WETTING_WALLS:-particles plane}; do
+    for x in ${WETTING_AW:-0 0.003 0.006 0.01 0.03 0.06 0.1 0.15 0.2 0.25}; do
+      run "wetting/$shape-d39.6-x$x" input/validate/wetting.toml --set "wall.shape=\"$shape\"" \
+        --set "wall.a_w=$(awk "BEGIN{print $x * 2.0}")" --set run.end_time=1000
+    done
+    for x in ${WETTING_AW_LARGE:-}; do
+      run "wetting/$shape-d79.2-x$x" input/validate/wetting.toml --set "wall.shape=\"$shape\"" \
+        --set "wall.a_w=$(awk "BEGIN{print $x * 2.0}")" --set drop.0.diameter=79.2 --set run.end_time=2000
+    done
+  done
+  $py scripts/validate/wetting.py "$root" calibrate
+}
+
+# Every asked angle through wall.contact_angle (the binary's table) on
+# input/sessile.toml, at D 39.6 and 79.2, for each wall shape of ANGLE_WALLS.
+case_angles() {
+  local shape angle
+  for shape in ${ANGLE_WALLS:-particles plane}; do
+    for angle in 90 100 120 150 170; do
+      run "angles/$shape-d39.6-t$angle" input/sessile.toml --set "wall.shape=\"$shape\"" \
+        --set "wall.contact_angle=$angle" --set run.end_time=1000
+      run "angles/$shape-d79.2-t$angle" input/sessile.toml --set "wall.shape=\"$shape\"" \
+        --set "wall.contact_angle=$angle" --set drop.0.diameter=79.2 --set run.end_time=2000
+    done
+  done
+  $py scripts/validate/wetting.py "$root" angles
+}
+
+# Contact-angle hysteresis and sliding: the drop of input/sessile.toml (100 deg)
+# driven along the wall by a body force g (gravity tilted by 90 deg) for each
+# wall shape; hysteresis.py reads the advancing (right) and receding (left)
+# angles (dropmpi analyse, side_angles_deg) and the drop's speed.
+case_hysteresis() {
+  local shape g list
+  for shape in particles plane; do
+    list="${HYSTERESIS_G:-0.00003 0.0001 0.0003}"
+    # A drop on the frictionless plane wall accelerates as g t: the largest g
+    # would carry it off the wall's end within the run.
+    [ "$shape" = plane ] && list="${HYSTERESIS_G_PLANE:-0.00003 0.0001}"
+    for g in $list; do
+      run "hysteresis/$shape-g$g" input/sessile.toml --set "wall.shape=\"$shape\"" --set 'gravity={}' \
+        --set "gravity.g=$g" --set gravity.incline=90 --set run.end_time=1000 --set output.snapshot_every=500
+    done
+  done
+  $py scripts/validate/hysteresis.py "$root"
+}
+
 cases=("$@")
-all=(formation laplace oscillation coalescence impact sweeps sessile walls accuracy liquid)
+all=(formation laplace oscillation coalescence impact sweeps sessile walls accuracy liquid wetting angles hysteresis)
 [ ${#cases[@]} -eq 0 ] && cases=("${all[@]}")
 for c in "${cases[@]}"; do
   declare -F "case_$c" >/dev/null || { echo "validate: unknown case '$c' (${all[*]})" >&2; exit 2; }

@@ -84,7 +84,7 @@ pub fn measure<const D: usize>(
         kinetic.add(0.5 * m * p.velocity[i].norm_squared());
         internal.add(m * p.internal_energy[i]);
         if let Some(g) = &physics.gravity {
-            potential.add(m * g.g * x[1]);
+            potential.add(g.potential(m, &x));
         }
         if let Some(ac) = &physics.anti_clumping {
             for &j in nl.short(i) {
@@ -93,8 +93,18 @@ pub fn measure<const D: usize>(
             }
         }
         if let Some(w) = &physics.wall {
-            for &j in nl.walls(i) {
-                potential.add(w.core.potential((x - p.position[j as usize]).norm_squared()));
+            match &w.plane {
+                Some(plane) => potential.add(plane.at(x[1], m).0),
+                None => {
+                    for &j in nl.walls(i) {
+                        let j = j as usize;
+                        let r2 = (x - p.position[j]).norm_squared();
+                        potential.add(w.core.potential(r2));
+                        if let Some(a) = &w.adhesion {
+                            potential.add(a.potential(m, p.mass[j], r2));
+                        }
+                    }
+                }
             }
         }
         mass.add(m);

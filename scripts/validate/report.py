@@ -15,7 +15,8 @@ import subprocess
 import sys
 
 root, page = sys.argv[1], sys.argv[2]
-order = ["formation", "laplace", "oscillation", "coalescence", "impact", "sessile", "walls", "sweeps", "accuracy", "liquid"]
+order = ["formation", "laplace", "oscillation", "coalescence", "impact", "sessile", "wetting", "angles", "hysteresis",
+         "walls", "sweeps", "accuracy", "liquid"]
 # The Laplace case of each other model variant (scripts/validate.sh laplace), after the paper's.
 variants = sorted(os.path.basename(os.path.dirname(p)) for p in glob.glob(os.path.join(root, "laplace-*", "results.json")))
 order[2:2] = variants
@@ -24,7 +25,8 @@ order[2:2] = variants
 TITLES = {"formation": "Drop formation", "laplace": "Laplace law", "oscillation": "Small-amplitude oscillation",
           "coalescence": "Coalescence", "impact": "Impact at", "sessile": "Static contact angle",
           "walls": "Wall strength", "sweeps": "Speed and viscosity sweeps", "accuracy": "Accuracy against cost",
-          "liquid": "A liquid, not a polycrystal"}
+          "liquid": "A liquid, not a polycrystal", "wetting": "Wetting wall: contact angle against",
+          "angles": "Wetting wall: the asked contact angle", "hysteresis": "Contact-angle hysteresis"}
 TITLES.update({v: f"Laplace law and the surface tension table: model variant {v[len('laplace-'):]}" for v in variants})
 
 

@@ -94,3 +94,29 @@ pub fn contact_angle<const D: usize>(points: &[SVector<f64, D>]) -> Option<CapFi
         surface,
     })
 }
+
+/// 2D: the angles at the left and right ends of the contact line (degrees,
+/// through the liquid), each from a circle fitted to the surface points on
+/// its side of the apex (the highest surface point) only, above the same LIFT. On an inclined
+/// wall (gravity tilted towards +x) the right one is the advancing angle and
+/// the left one the receding angle. `None` in 3D or when a fit fails.
+pub fn side_angles<const D: usize>(points: &[SVector<f64, D>]) -> Option<[f64; 2]> {
+    if D != 2 || points.is_empty() {
+        return None;
+    }
+    let contact_line = points.iter().map(|x| x[1]).fold(f64::INFINITY, f64::min);
+    let surface: Vec<_> = surface(points)
+        .into_iter()
+        .filter(|x| x[1] > contact_line + LIFT)
+        .collect();
+    // The apex splits the cap into its two sides: on a tilted or sliding drop
+    // it stays between the contact lines where the centroid need not.
+    let apex_x = surface.iter().max_by(|a, b| a[1].total_cmp(&b[1]))?[0];
+    let angle_of = |left: bool| {
+        let side: Vec<SVector<f64, D>> = surface.iter().filter(|x| (x[0] < apex_x) == left).copied().collect();
+        let (centre, radius) = fit_sphere(&side)?;
+        let cosine = (-(centre[1] - contact_line) / radius).clamp(-1.0, 1.0);
+        Some(cosine.acos().to_degrees())
+    };
+    Some([angle_of(true)?, angle_of(false)?])
+}

@@ -211,6 +211,11 @@ pub fn analyse_frame<const D: usize>(frame: &Frame<D>, context: &Context, option
         } else {
             None
         };
+        let side_angles = if touching {
+            contact_angle::side_angles(&pts)
+        } else {
+            None
+        };
         MainReport {
             mass_fraction: m.len() as f64 / total,
             spread: film::lateral_extent(&pts),
@@ -224,6 +229,7 @@ pub fn analyse_frame<const D: usize>(frame: &Frame<D>, context: &Context, option
             thinnest_film_over_h: film,
             psi6_median: psi6_median.flatten(),
             contact_angle_deg: angle,
+            side_angles_deg: side_angles,
         }
     });
     let particles = options.particles.then(|| {

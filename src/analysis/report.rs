@@ -37,6 +37,10 @@ pub struct MainReport {
     pub thinnest_film_over_h: Option<f64>,
     pub psi6_median: Option<f64>,
     pub contact_angle_deg: Option<f64>,
+    /// 2D: the angles at the left and right contact-line ends, each from its
+    /// own half of the surface (the receding and advancing angles on a wall
+    /// inclined towards +x).
+    pub side_angles_deg: Option<[f64; 2]>,
 }
 
 #[derive(Clone, Debug, Serialize)]

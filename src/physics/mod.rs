@@ -14,6 +14,7 @@ pub mod core;
 pub mod eos;
 pub mod gravity;
 pub mod pair_noise;
+pub mod plane_wall;
 pub mod pressure;
 pub mod shifting;
 pub mod thermostat;
@@ -24,7 +25,7 @@ use self::core::HooverCore;
 use crate::kernel::Kernel;
 use crate::neighbors::{Cutoffs, NeighborList};
 use crate::particles::{Field, Kind, Particles};
-use crate::scene::schema::{CaloricDensityChoice, Scene};
+use crate::scene::schema::{CaloricDensityChoice, Scene, WallShape};
 use anti_clumping::AntiClumping;
 use artificial_viscosity::ArtificialViscosity;
 use attraction::Attraction;
@@ -33,10 +34,11 @@ use eos::VdwEos;
 use gravity::Gravity;
 use nalgebra::{SMatrix, SVector};
 use pair_noise::{NoiseClock, PairNoise};
+use plane_wall::PlaneWall;
 use shifting::Shifting;
 use thermostat::Thermostat;
 use viscosity::Viscosity;
-use wall::Wall;
+use wall::{Adhesion, Wall};
 
 /// Which density enters the caloric EOS u = c_v T - a rho* (docs/model.md §5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -61,7 +63,7 @@ pub struct Physics<const D: usize> {
     pub viscosity: Option<Viscosity>,
     pub artificial_viscosity: Option<ArtificialViscosity>,
     pub anti_clumping: Option<AntiClumping>,
-    pub wall: Option<Wall>,
+    pub wall: Option<Wall<D>>,
     pub gravity: Option<Gravity>,
     pub conduction: Option<Conduction>,
     pub thermostat: Option<Thermostat>,
@@ -102,13 +104,11 @@ impl<const D: usize> Physics<D> {
                     range: a.range,
                 },
             }),
-            wall: scene.wall.as_ref().map(|w| Wall {
-                core: HooverCore {
-                    strength: w.strength,
-                    range: w.range,
-                },
+            wall: scene.wall.as_ref().map(|w| wall_of(scene, w)),
+            gravity: scene.gravity.as_ref().map(|g| Gravity {
+                g: g.g(),
+                incline: g.incline.to_radians(),
             }),
-            gravity: scene.gravity.as_ref().map(|g| Gravity { g: g.g() }),
             conduction: scene.conduction.as_ref().map(|c| Conduction { kappa: c.kappa }),
             thermostat: scene.thermostat.as_ref().map(|t| Thermostat {
                 temperature: t.temperature.unwrap_or(m.temperature),
@@ -134,7 +134,7 @@ impl<const D: usize> Physics<D> {
             (self.viscosity.is_some(), Viscosity::NAME),
             (self.artificial_viscosity.is_some(), ArtificialViscosity::NAME),
             (self.anti_clumping.is_some(), AntiClumping::NAME),
-            (self.wall.is_some(), Wall::NAME),
+            (self.wall.is_some(), Wall::<D>::NAME),
             (self.gravity.is_some(), Gravity::NAME),
             (self.conduction.is_some(), Conduction::NAME),
             (self.thermostat.is_some(), Thermostat::NAME),
@@ -162,7 +162,7 @@ impl<const D: usize> Physics<D> {
             } else {
                 None
             },
-            wall: self.wall.map(|w| w.core.range),
+            wall: self.wall.as_ref().and_then(|w| w.particle_cutoff()),
         }
     }
 
@@ -470,16 +470,64 @@ impl<const D: usize> Physics<D> {
                 }
             }
             if let Some(wall) = &self.wall {
-                for &j in nl.walls(i) {
-                    let x_ij = xi - p.position[j as usize];
-                    acc += wall.core.force(&x_ij, x_ij.norm_squared()) * inv_mass_i;
-                }
+                wall_accelerate(wall, p, nl, i, inv_mass_i, &mut acc);
             }
             if let Some(g) = &self.gravity {
-                acc[1] -= g.g;
+                g.accelerate(&mut acc);
             }
             p.acceleration[i] = acc;
             p.energy_rate[i] = du;
         }
+    }
+}
+
+/// The wall of the scene: its core, its attraction (a_w, resolved from
+/// `wall.contact_angle` by validation) and, for a plane wall, its sheets.
+fn wall_of<const D: usize>(scene: &Scene, w: &crate::scene::schema::WallSection) -> Wall<D> {
+    let m = &scene.material;
+    let core = HooverCore {
+        strength: w.strength,
+        range: w.range,
+    };
+    let adhesion = w.a_w.filter(|&a_w| a_w != 0.0).map(|a_w| Adhesion {
+        a_w,
+        kernel: Kernel::new(m.kernel, m.h_long()),
+    });
+    let plane = (w.shape == WallShape::Plane)
+        .then(|| PlaneWall::new(crate::scene::wall::row_heights(w), w.spacing, m.mass, core, adhesion));
+    Wall { core, adhesion, plane }
+}
+
+/// Add the wall's acceleration of owned fluid particle i to `acc`: the core
+/// of each listed wall particle plus 2 a_w times the summed attraction terms,
+/// or the plane wall's normal force at the particle's height. The cores are
+/// added one by one, as before the attraction existed, so a repelling-only
+/// wall keeps its arithmetic.
+#[inline]
+fn wall_accelerate<const D: usize>(
+    wall: &Wall<D>,
+    p: &Particles<D>,
+    nl: &NeighborList,
+    i: usize,
+    inv_mass_i: f64,
+    acc: &mut SVector<f64, D>,
+) {
+    let xi = p.position[i];
+    if let Some(plane) = &wall.plane {
+        acc[1] += plane.at(xi[1], p.mass[i]).1;
+        return;
+    }
+    let mut attract = SVector::<f64, D>::zeros();
+    for &j in nl.walls(i) {
+        let j = j as usize;
+        let x_ij = xi - p.position[j];
+        let r2 = x_ij.norm_squared();
+        *acc += wall.core.force(&x_ij, r2) * inv_mass_i;
+        if let Some(a) = &wall.adhesion {
+            attract += a.gradient_term(p.mass[j], &x_ij, r2);
+        }
+    }
+    if let Some(a) = &wall.adhesion {
+        *acc += attract * a.scale();
     }
 }

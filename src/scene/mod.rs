@@ -3,6 +3,7 @@
 //! Bad input never panics: every problem becomes one `SceneError` line naming
 //! the file, the key, what is wrong and what is allowed (exit code 2).
 
+pub mod contact_angle;
 pub mod init;
 pub mod schema;
 pub mod units;

@@ -471,6 +471,36 @@ pub struct WallSection {
     pub z: Option<Vec<f64>>,
     #[serde(default = "default_barrier_check")]
     pub barrier_check: BarrierCheck,
+    /// "particles" (staggered rows of fixed particles, the paper's wall) or
+    /// "plane" (the same rows smeared into uniform sheets: the force depends on
+    /// the distance to the wall only, so the wall has no corrugation).
+    #[serde(default)]
+    pub shape: WallShape,
+    /// Wall attraction (adhesion) a_w: dv_i/dt += 2 a_w sum_w m_w grad_i W(r_iw, H)
+    /// (physics/wall.rs). Absent or 0: the wall only repels. With
+    /// `contact_angle` it is derived and may be given only with the derived value.
+    pub a_w: Option<f64>,
+    /// Static contact angle (degrees) the wall should give: a_w is interpolated
+    /// from the calibration table (src/scene/contact_angle.csv) of this model
+    /// variant and wall.
+    pub contact_angle: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WallShape {
+    #[default]
+    Particles,
+    Plane,
+}
+
+impl WallShape {
+    pub fn name(self) -> &'static str {
+        match self {
+            WallShape::Particles => "particles",
+            WallShape::Plane => "plane",
+        }
+    }
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -478,6 +508,11 @@ pub struct WallSection {
 pub struct GravitySection {
     /// Acceleration along -y. With `[units]` it comes from the Bond-number match.
     pub g: Option<f64>,
+    /// Tilt of the wall in degrees (0 to 90): gravity acts along
+    /// (sin, -cos) of this angle in the x-y plane, as on a wall inclined
+    /// downhill towards +x. 90 leaves a pure body force along +x.
+    #[serde(default)]
+    pub incline: f64,
 }
 
 impl GravitySection {

@@ -52,16 +52,21 @@ const TABLE_CSV: &str = include_str!("surface_tension.csv");
 
 const TABLE_HEADER: &str = "dimension,kernel,mass,noise_temperature,temperature,h,gamma";
 
-/// The rows of a table file: `#` comments, the header, then rows.
-pub fn parse_surface_tension(text: &str) -> Result<Vec<SurfaceTension>, String> {
+/// The data lines of a built-in table file (`#` comments, then `header`,
+/// then rows), each with its comma-separated fields trimmed.
+pub fn table_lines<'a>(text: &'a str, header: &str) -> Result<Vec<(&'a str, Vec<&'a str>)>, String> {
     let mut lines = text.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
     match lines.next() {
-        Some(h) if h.trim() == TABLE_HEADER => {}
-        other => return Err(format!("header is {other:?}, not {TABLE_HEADER:?}")),
+        Some(h) if h.trim() == header => {}
+        other => return Err(format!("header is {other:?}, not {header:?}")),
     }
+    Ok(lines.map(|l| (l, l.split(',').map(str::trim).collect())).collect())
+}
+
+/// The rows of a table file: `#` comments, the header, then rows.
+pub fn parse_surface_tension(text: &str) -> Result<Vec<SurfaceTension>, String> {
     let mut rows = Vec::new();
-    for line in lines {
-        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+    for (line, f) in table_lines(text, TABLE_HEADER)? {
         let number = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok());
         let kernel = match f.first().and(f.get(1)).copied() {
             Some("lucy") => Some(KernelShape::Lucy),

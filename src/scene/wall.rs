@@ -48,6 +48,13 @@ pub fn wall_particles<const D: usize>(wall: &WallSection) -> Vec<SVector<f64, D>
     out
 }
 
+/// Heights of the wall's rows, the top (the wall surface) first.
+pub fn row_heights(wall: &WallSection) -> Vec<f64> {
+    (0..wall.rows)
+        .map(|row| wall.y - row as f64 * wall.spacing * ROW_GAP_FRACTION)
+        .collect()
+}
+
 /// The height of the wall's bottom row: a fluid particle below it is behind the wall.
 pub fn wall_bottom(wall: &WallSection) -> f64 {
     wall.y - (wall.rows as f64 - 1.0) * wall.spacing * ROW_GAP_FRACTION

@@ -6,7 +6,7 @@ use super::bounds::Bounds;
 use super::contact_speed::contact_speed_limit;
 use crate::physics::Physics;
 use crate::scene::init::centroid;
-use crate::scene::schema::{BarrierCheck, Scene};
+use crate::scene::schema::{BarrierCheck, Scene, WallShape};
 use crate::scene::wall::wall_barrier;
 use crate::scene::SceneError;
 use nalgebra::SVector;
@@ -79,7 +79,11 @@ pub fn check_wall_overlap<const D: usize>(
     let Some(w) = &scene.wall else { return Ok(()) };
     for (k, points) in drops.iter().enumerate() {
         for x in points {
-            let below = x[1] < w.y + 1e-12;
+            // A plane wall's top sheet acts like a row of wall particles at every x.
+            let below = match w.shape {
+                WallShape::Particles => x[1] < w.y + 1e-12,
+                WallShape::Plane => x[1] < w.y + w.range - 1e-12,
+            };
             let overlapping = wall.iter().any(|p| (p - x).norm() < w.range);
             if below || overlapping {
                 return Err(SceneError::new(
@@ -104,8 +108,11 @@ pub fn check_barrier<const D: usize>(
     drops: &[Vec<SVector<f64, D>>],
 ) -> Result<(), SceneError> {
     let Some(w) = &scene.wall else { return Ok(()) };
-    let barrier = wall_barrier(D, w);
-    let g = physics.gravity.map(|g| g.g).unwrap_or(0.0);
+    let barrier = match physics.wall.as_ref().and_then(|w| w.plane.as_ref()) {
+        Some(plane) => plane.barrier(),
+        None => wall_barrier(D, w),
+    };
+    let g = physics.gravity.map(|g| g.normal()).unwrap_or(0.0);
     let mut energy: f64 = 0.0;
     for (drop, points) in scene.drops.iter().zip(drops) {
         let v2: f64 = drop

@@ -13,7 +13,7 @@ use crate::domain::Domain;
 use crate::particles::{Kind, Particles};
 use crate::physics::Physics;
 use crate::scene::init::drop_lattice;
-use crate::scene::schema::Scene;
+use crate::scene::schema::{Scene, WallShape};
 use crate::scene::validate::Setup;
 use crate::scene::wall::wall_particles;
 use crate::scene::SceneError;
@@ -54,7 +54,13 @@ pub fn initial_particles<const D: usize>(
         None => lattices,
     };
     let drops = place_all(scene, shapes);
-    let wall_points = scene.wall.as_ref().map(wall_particles::<D>).unwrap_or_default();
+    // A plane wall has no particles: its force is a function of the height (physics/plane_wall.rs).
+    let wall_points = scene
+        .wall
+        .as_ref()
+        .filter(|w| w.shape == WallShape::Particles)
+        .map(wall_particles::<D>)
+        .unwrap_or_default();
     checks::check_wall_overlap(scene, &drops, &wall_points)?;
     checks::check_barrier(scene, physics, &drops)?;
 

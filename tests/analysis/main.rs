@@ -189,6 +189,26 @@ fn a_cap_on_the_wall_has_its_angle() {
             );
         }
     }
+    // Two half caps of the same height, 120 deg on the left and 80 deg on the
+    // right, as on a tilted wall: the side angles tell them apart.
+    let height = 25.0 * (1.0 - 120f64.to_radians().cos());
+    let right_radius = height / (1.0 - 80f64.to_radians().cos());
+    let mut lopsided: Vec<V2> = cap(120.0, 25.0, 0.9).into_iter().filter(|x| x[0] < 0.0).collect();
+    lopsided.extend(cap(80.0, right_radius, 0.9).into_iter().filter(|x| x[0] >= 0.0));
+    let dir = support::scratch("analysis", "cap-lopsided");
+    write_run(&dir, "impact.toml", &[Frame::at_rest(0.0, lopsided)], None);
+    let a = analyse(&dir);
+    let [left, right] = a.snapshots[0]
+        .main
+        .as_ref()
+        .unwrap()
+        .side_angles_deg
+        .expect("side angles");
+    println!("half caps 120 | 80 deg: side angles {left:.2} | {right:.2}");
+    assert!(
+        (left - 120.0).abs() < 3.0 && (right - 80.0).abs() < 3.0,
+        "{left} {right}"
+    );
     // A moving drop is not at rest: no static angle.
     let dir = support::scratch("analysis", "cap-moving");
     let fluid = cap(100.0, 25.0, 0.9);

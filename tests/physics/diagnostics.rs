@@ -76,8 +76,12 @@ fn physics() -> Physics<2> {
     };
     Physics {
         anti_clumping: Some(AntiClumping { core }),
-        wall: Some(Wall { core }),
-        gravity: Some(Gravity { g: 0.5 }),
+        wall: Some(Wall {
+            core,
+            adhesion: None,
+            plane: None,
+        }),
+        gravity: Some(Gravity { g: 0.5, incline: 0.0 }),
         ..bare_physics()
     }
 }

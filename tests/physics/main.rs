@@ -19,6 +19,7 @@ mod neighbours;
 mod noise;
 mod pairs;
 mod shifting;
+mod wall;
 
 use dropmpi::kernel::Kernel;
 use dropmpi::particles::Particles;

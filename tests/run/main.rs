@@ -12,3 +12,4 @@ mod liquid;
 mod setup;
 mod stress;
 mod validation;
+mod wetting;

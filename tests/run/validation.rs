@@ -131,6 +131,9 @@ fn slow_impact_spreads_recoils_lifts_off_and_lands_again() {
             "domain.max=[200.0,300.0]",
             "wall.x=[-150.0,150.0]",
             "units.speed=\"0.3 m/s\"",
+            // The adhesion-free wall this sequence was measured on
+            // (docs/impact-notes.md), not the shipped 100 deg wall.
+            "wall.contact_angle=180",
         ],
         &out,
     );

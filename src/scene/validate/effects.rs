@@ -100,6 +100,13 @@ pub(super) fn gravity(scene: &Scene) -> Result<(), SceneError> {
         if let Some(gv) = g.g {
             non_negative("gravity.g", gv)?;
         }
+        if !(0.0..=90.0).contains(&g.incline) {
+            return Err(err(
+                "gravity.incline",
+                format!("{} is not in [0, 90]", g.incline),
+                "a tilt in degrees from 0 (gravity along -y) to 90 (a body force along +x)",
+            ));
+        }
     }
     Ok(())
 }

@@ -38,6 +38,8 @@ pub struct Setup {
     pub units: Option<UnitMap>,
     /// Density of the free liquid at T0 (zero pressure).
     pub rho_liquid: f64,
+    /// `wall.contact_angle` resolved into a_w (written into the scene's wall.a_w).
+    pub contact_angle: Option<crate::scene::contact_angle::Resolved>,
 }
 
 /// Check the scene and resolve its units.
@@ -63,12 +65,14 @@ pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
     drops::drops(&scene, &liquid.eos)?;
     drops::size(&scene)?;
     let unit_map = units::resolve(&mut scene, liquid.rho_liquid)?;
+    let contact_angle = wall::resolve_adhesion(&mut scene)?;
     output::run_length(&scene.run)?;
     time::step_limits(&scene, &liquid.eos, liquid.rho_liquid)?;
     Ok(Setup {
         scene,
         units: unit_map,
         rho_liquid: liquid.rho_liquid,
+        contact_angle,
     })
 }
 

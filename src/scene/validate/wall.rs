@@ -2,7 +2,8 @@
 //! barrier check's sum) before any wall particle is made.
 
 use super::checks::{err, positive, range_pair, too_many, within_reach};
-use crate::scene::schema::WallSection;
+use crate::scene::contact_angle::{self, Resolved};
+use crate::scene::schema::{Scene, WallSection};
 use crate::scene::SceneError;
 
 /// The barrier check (`wall::wall_barrier`) may sum at most this many core
@@ -61,6 +62,24 @@ pub(super) fn wall(w: &WallSection, d: usize, h: f64, max_particles: u64) -> Res
         return Err(err("wall.y", "is not finite".into(), "a finite number"));
     }
     within_reach("wall.y", &[w.y], h)?;
+    if let Some(a_w) = w.a_w {
+        if !(a_w.is_finite() && a_w >= 0.0) {
+            return Err(err(
+                "wall.a_w",
+                format!("{a_w} is not a finite number >= 0"),
+                "the wall attraction a_w >= 0 (0: a wall that only repels; about a/4 gives 100 deg)",
+            ));
+        }
+    }
+    if let Some(angle) = w.contact_angle {
+        if !(angle > 0.0 && angle <= 180.0) {
+            return Err(err(
+                "wall.contact_angle",
+                format!("{angle} is not in (0, 180]"),
+                "a static contact angle in degrees, above 0 and at most 180 (180: the wall without attraction)",
+            ));
+        }
+    }
     let wall_particles = estimated_wall_particles(d, w);
     if !(wall_particles <= max_particles as f64) {
         return Err(too_many("wall", "gives", wall_particles, max_particles));
@@ -80,4 +99,35 @@ pub(super) fn wall(w: &WallSection, d: usize, h: f64, max_particles: u64) -> Res
         ));
     }
     Ok(())
+}
+
+/// Resolve `wall.contact_angle` into `wall.a_w` (written into the scene, so
+/// the resolved scene is self-contained). A given a_w must equal the derived one.
+pub(super) fn resolve_adhesion(scene: &mut Scene) -> Result<Option<Resolved>, SceneError> {
+    let Some(angle) = scene.wall.as_ref().and_then(|w| w.contact_angle) else {
+        return Ok(None);
+    };
+    // 180 deg is the wall that only repels: a_w = 0, no table needed.
+    let resolved = if angle == 180.0 {
+        Resolved {
+            a_w_over_a: 0.0,
+            diameter: f64::NAN,
+            between: [(0.0, 180.0); 2],
+        }
+    } else {
+        contact_angle::resolve(scene, angle, contact_angle::calibration_table())?
+    };
+    let a_w = resolved.a_w_over_a * scene.material.a;
+    let wall = scene.wall.as_mut().expect("an angle has a wall");
+    if let Some(given) = wall.a_w {
+        if (given - a_w).abs() > 1e-9 * a_w.abs().max(1e-300) {
+            return Err(err(
+                "wall.a_w",
+                format!("is {given}, but wall.contact_angle = {angle} resolves to a_w = {a_w:.12}"),
+                "one of wall.a_w and wall.contact_angle (or exactly the resolved a_w)",
+            ));
+        }
+    }
+    wall.a_w = Some(a_w);
+    Ok(Some(resolved))
 }
