@@ -262,7 +262,7 @@ case_liquid() {
 case_wetting() {
   local shape x
   for shape in ${WETTING_WALLS:-particles plane}; do
-    for x in ${WETTING_AW:-0 0.003 0.006 0.01 0.03 0.06 0.1 0.15 0.2 0.25}; do
+    for x in ${WETTING_AW:-0 0.001 0.002 0.003 0.006 0.01 0.03 0.06 0.1 0.15 0.2 0.25 0.35 0.45}; do
       run "wetting/$shape-d39.6-x$x" input/validate/wetting.toml --set "wall.shape=\"$shape\"" \
         --set "wall.a_w=$(awk "BEGIN{print $x * 2.0}")" --set run.end_time=1000
     done

@@ -187,11 +187,23 @@ def calibrate(root):
     found.sort(key=lambda r: (r["shape"], r["d"], r["x"]))
     with_angle = [r for r in found if r["mean"] is not None]
 
-    # The calibration table.
+    # The calibration table. A wall without attraction whose drop is not in contact at
+    # all in the second half has the Young angle 180 deg (the drop only touches and drifts
+    # off at Bo 0): that row anchors the table's obtuse end.
+    anchors = [r for r in found if r["mean"] is None and r["x"] == 0.0 and r.get("late") and r.get("touching") == 0]
+    # A group (wall, size) without its own a_w = 0 run gets the same limit, as the
+    # physics of a wall that only repels, not as a measurement (the text says which).
+    for key in sorted({(r["shape"], r["d"]) for r in with_angle}):
+        if not any((a["shape"], a["d"]) == key and a["x"] == 0.0 for a in anchors + with_angle):
+            model = next(r for r in with_angle if (r["shape"], r["d"]) == key)
+            anchors.append(dict(model, x=0.0, mean=None, assumed=True))
+    table_rows = sorted(with_angle + anchors, key=lambda r: (r["shape"], r["d"], r["x"]))
     if with_angle:
-        lines = table_comments() + [HEADER] + [variant_row(r["scene"], r["x"], r["mean"]) for r in with_angle]
+        lines = table_comments() + [HEADER] + [variant_row(r["scene"], r["x"], 180.0 if r["mean"] is None else r["mean"])
+                                               for r in table_rows]
         open(TABLE, "w").write("\n".join(lines) + "\n")
-        wrote = f"`src/scene/contact_angle.csv`: {len(with_angle)} rows (rebuild the binary to use them)"
+        wrote = (f"`src/scene/contact_angle.csv`: {len(table_rows)} rows ({len(anchors)} of them a_w = 0 runs without "
+                 "contact, written as 180 deg; rebuild the binary to use them)")
     else:
         wrote = "`src/scene/contact_angle.csv` left as it was (no run with an angle)"
     print(f"wetting: {wrote}")
@@ -258,13 +270,16 @@ def calibrate(root):
         "a_w/a > 0 and theta > 30 deg): " + ("; ".join(fits) if fits else "no points") + ".",
         f"Written: {wrote}. Runs left out of the table (no angle): "
         + ("; ".join(f"{r['name']} ({r['why']})" for r in found if r["mean"] is None) or "none") + ".",
+        "The table's a_w = 0 rows are 180 deg, the Young angle of a wall without attraction: measured "
+        "(no contact in the second half) for " + (", ".join(f"{a['shape']} D {a['d']:g}" for a in anchors if not a.get("assumed")) or "none")
+        + "; taken as that limit, without a run, for " + (", ".join(f"{a['shape']} D {a['d']:g}" for a in anchors if a.get("assumed")) or "none") + ".",
         "Missing (not finished, skipped): " + ("; ".join(f"{n} ({w})" for n, w in missing) or "none") + ".",
         f"Run time of the study: {mins:.1f} min (the wall-clock of {ncost} finished runs, 2 ranks each).",
     ]
     text = "\n\n".join(parts)
 
     # The figure: angle against a_w/a; angle against time of the D 39.6 particle runs.
-    fig, (ax, ax_t) = plt.subplots(1, 2, figsize=(12, 4.6))
+    fig, (ax, ax_t) = plt.subplots(1, 2, figsize=(13.5, 4.8), gridspec_kw=dict(width_ratios=[1, 1.05]))
     xmax = max([r["x"] for r in found] + [0.25]) * 1.08
     xx = np.linspace(0.0, xmax, 200)
     ax.fill_between(xx, mean_field(xx, hi_c), mean_field(xx, lo_c), color="0.85",
@@ -299,7 +314,7 @@ def calibrate(root):
                   label=f"a_w/a {r['x']:g}" + (" (no angle)" if r["mean"] is None else ""))
     if ts:
         ax_t.axvline(SETTLED * max(r["end"] for r in ts), color="k", lw=0.8, ls="--", label=f"{SETTLED:g} t_end")
-        ax_t.legend(fontsize=7, ncol=2, loc="lower right")
+        ax_t.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     else:
         ax_t.text(0.5, 0.5, "no finished particle-wall run at D 39.6", ha="center", transform=ax_t.transAxes)
     ax_t.set_ylim(-5, 185)
@@ -409,6 +424,9 @@ def angles(root):
         "The angle of each snapshot from `dropmpi analyse` (docs/analysis.md, \"Contact angle\"); the measured angle the "
         f"mean over the snapshots with time >= {SETTLED:g} of the end time. Target: within {TOL:g} deg of the asked angle.",
         "\n".join(tab),
+        "The table's a_w = 0 rows are 180 deg, the Young angle of a wall without attraction: measured "
+        "(no contact in the second half) for " + (", ".join(f"{a['shape']} D {a['d']:g}" for a in anchors if not a.get("assumed")) or "none")
+        + "; taken as that limit, without a run, for " + (", ".join(f"{a['shape']} D {a['d']:g}" for a in anchors if a.get("assumed")) or "none") + ".",
         "Missing (not finished, skipped): " + ("; ".join(f"{n} ({w})" for n, w in missing) or "none") + ".",
         f"Run time of the study: {mins:.1f} min (the wall-clock of {ncost} runs, 2 ranks each).",
     ])

@@ -182,22 +182,8 @@ fn log_configuration<const D: usize>(setup: &Setup, physics: &Physics<D>, domain
             n.seed
         );
     }
-    if let Some(w) = physics.wall.as_ref() {
-        let a_w = w.adhesion.map_or(0.0, |a| a.a_w);
-        let source = match (&setup.contact_angle, setup.scene.wall.as_ref().and_then(|w| w.contact_angle)) {
-            (Some(_), Some(angle)) if angle == 180.0 => " from wall.contact_angle = 180 deg: the wall without attraction".into(),
-            (Some(r), Some(angle)) => format!(
-                " from wall.contact_angle = {angle} deg: a_w/a = {:.4}, interpolated between ({}, {} deg) and ({}, {} deg) of the calibration at D {} (src/scene/contact_angle.csv)",
-                r.a_w_over_a, r.between[0].0, r.between[0].1, r.between[1].0, r.between[1].1, r.diameter
-            ),
-            _ => String::new(),
-        };
-        log::info!(
-            "wall: {} shape, core c_r {} range {}; attraction a_w = {a_w:.6}{source}",
-            setup.scene.wall.as_ref().map_or("?", |w| w.shape.name()),
-            w.core.strength,
-            w.core.range
-        );
+    if let (Some(w), Some(summary)) = (physics.wall.as_ref(), setup.wall_attraction_summary()) {
+        log::info!("wall: core c_r {} range {}; {summary}", w.core.strength, w.core.range);
     }
     if let Some(u) = &setup.units {
         log::info!(

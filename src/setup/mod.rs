@@ -202,8 +202,12 @@ pub fn check_initial_state(setup: &Setup) -> Result<String, SceneError> {
         )?
         .len(),
     };
+    let wall = setup
+        .wall_attraction_summary()
+        .map(|w| format!("; {w}"))
+        .unwrap_or_default();
     Ok(format!(
-        "{n} particles, {}D{}",
+        "{n} particles, {}D{wall}{}",
         scene.dimension,
         if scene.relax.is_some() {
             " (relaxation not run by check; overlap checked on the unrelaxed lattice)"

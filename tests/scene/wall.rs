@@ -75,8 +75,8 @@ fn a_contact_angle_resolves_a_w_from_the_calibration_and_refuses_what_it_cannot(
     let e = sessile(&["wall.a_w=0.123"]).expect_err("a different a_w");
     assert_eq!(e.key, "wall.a_w", "{e}");
     sessile(&[&format!("wall.a_w={a_w:.17}")]).expect("the same a_w is accepted");
-    // Outside the calibrated range, and a wall the table does not know.
-    let e = sessile(&["wall.contact_angle=179.5"]).expect_err("outside the range");
+    // Below the calibrated range (complete wetting is not in the table), and a wall the table does not know.
+    let e = sessile(&["wall.contact_angle=5"]).expect_err("outside the range");
     assert!(
         e.key == "wall.contact_angle" && e.message.contains("outside the calibrated range"),
         "{e}"

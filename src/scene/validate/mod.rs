@@ -42,6 +42,27 @@ pub struct Setup {
     pub contact_angle: Option<crate::scene::contact_angle::Resolved>,
 }
 
+impl Setup {
+    /// The wall's attraction in words, for the run log and `dropmpi check`:
+    /// a_w and, when it came from `wall.contact_angle`, the calibration it
+    /// was interpolated from. None without a wall.
+    pub fn wall_attraction_summary(&self) -> Option<String> {
+        let w = self.scene.wall.as_ref()?;
+        let a_w = w.a_w.unwrap_or(0.0);
+        let source = match (&self.contact_angle, w.contact_angle) {
+            (Some(_), Some(180.0)) => {
+                " from wall.contact_angle = 180 deg: the wall without attraction".to_string()
+            }
+            (Some(r), Some(angle)) => format!(
+                " from wall.contact_angle = {angle} deg: a_w/a = {:.4}, interpolated between (a_w/a {}, {} deg) and ({}, {} deg) of the calibration at D {} (src/scene/contact_angle.csv)",
+                r.a_w_over_a, r.between[0].0, r.between[0].1, r.between[1].0, r.between[1].1, r.diameter
+            ),
+            _ => String::new(),
+        };
+        Some(format!("{} wall, attraction a_w = {a_w:.6}{source}", w.shape.name()))
+    }
+}
+
 /// Check the scene and resolve its units.
 pub fn validate(mut scene: Scene) -> Result<Setup, SceneError> {
     let d = scene.dimension;
