@@ -275,15 +275,18 @@ case_wetting() {
 }
 
 # Every asked angle through wall.contact_angle (the binary's table) on
-# input/sessile.toml, at D 39.6 and 79.2, for each wall shape of ANGLE_WALLS.
+# input/sessile.toml, at D 39.6 (to t 1000) and 79.2 (to t 1600, about 8
+# minutes each on 2 cores; ANGLES_SMALL_ONLY=1 skips them), for each wall
+# shape of ANGLE_WALLS.
 case_angles() {
   local shape angle
   for shape in ${ANGLE_WALLS:-particles plane}; do
     for angle in 90 100 120 150 170; do
       run "angles/$shape-d39.6-t$angle" input/sessile.toml --set "wall.shape=\"$shape\"" \
         --set "wall.contact_angle=$angle" --set run.end_time=1000
+      [ -n "${ANGLES_SMALL_ONLY:-}" ] && continue
       run "angles/$shape-d79.2-t$angle" input/sessile.toml --set "wall.shape=\"$shape\"" \
-        --set "wall.contact_angle=$angle" --set drop.0.diameter=79.2 --set run.end_time=2000
+        --set "wall.contact_angle=$angle" --set drop.0.diameter=79.2 --set run.end_time=1600
     done
   done
   $py scripts/validate/wetting.py "$root" angles

@@ -420,13 +420,11 @@ def angles(root):
     ok = [r for r in found if r["mean"] is not None]
     text = "\n\n".join([
         "`input/sessile.toml` with `wall.contact_angle` asked (the binary resolves a_w from "
-        "`src/scene/contact_angle.csv`, the wetting case's calibration), at D 39.6 (to t 1000) and 79.2 (to t 2000). "
+        "`src/scene/contact_angle.csv`, the wetting case's calibration), at " + ", ".join(
+            f"D {d:g} (to t {e:g})" for d, e in sorted({(r["d"], r["end"]) for r in found if r.get("end")})) + ". "
         "The angle of each snapshot from `dropmpi analyse` (docs/analysis.md, \"Contact angle\"); the measured angle the "
         f"mean over the snapshots with time >= {SETTLED:g} of the end time. Target: within {TOL:g} deg of the asked angle.",
         "\n".join(tab),
-        "The table's a_w = 0 rows are 180 deg, the Young angle of a wall without attraction: measured "
-        "(no contact in the second half) for " + (", ".join(f"{a['shape']} D {a['d']:g}" for a in anchors if not a.get("assumed")) or "none")
-        + "; taken as that limit, without a run, for " + (", ".join(f"{a['shape']} D {a['d']:g}" for a in anchors if a.get("assumed")) or "none") + ".",
         "Missing (not finished, skipped): " + ("; ".join(f"{n} ({w})" for n, w in missing) or "none") + ".",
         f"Run time of the study: {mins:.1f} min (the wall-clock of {ncost} runs, 2 ranks each).",
     ])

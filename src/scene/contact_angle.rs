@@ -156,7 +156,8 @@ pub fn calibration_table() -> &'static [CalibrationPoint] {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Resolved {
     pub a_w_over_a: f64,
-    /// The calibration drop size used (the nearest to the scene's drop).
+    /// The calibration drop size used: the nearest to the scene's drop whose
+    /// calibrated angles cover the asked one.
     pub diameter: f64,
     /// The bracketing points (a_w/a, angle).
     pub between: [AnglePoint; 2],
@@ -203,34 +204,43 @@ pub fn resolve(scene: &Scene, angle: f64, table: &[CalibrationPoint]) -> Result<
             ),
         ));
     }
-    // The calibration size nearest the scene's first drop (in log D).
+    // The calibrated sizes nearest the scene's first drop first (in log D);
+    // the first whose table covers the angle is used.
     let size = scene.drops.first().and_then(|d| d.diameter).unwrap_or(f64::NAN);
     let mut sizes: Vec<f64> = rows.iter().map(|p| p.diameter).collect();
     sizes.sort_by(f64::total_cmp);
     sizes.dedup();
-    let diameter = sizes
-        .iter()
-        .copied()
-        .min_by(|a, b| (a / size).ln().abs().total_cmp(&(b / size).ln().abs()))
-        .filter(|_| size.is_finite())
-        .unwrap_or(*sizes.last().expect("rows are not empty"));
-    let points: Vec<(f64, f64)> = rows
-        .iter()
-        .filter(|p| p.diameter == diameter)
-        .map(|p| (p.a_w_over_a, p.angle))
-        .collect();
-    match interpolate(&points, angle) {
-        Ok((a_w_over_a, between)) => Ok(Resolved {
-            a_w_over_a,
-            diameter,
-            between,
-        }),
-        Err((lo, hi)) => Err(SceneError::new(
-            "wall.contact_angle",
-            &format!("{angle} deg is outside the calibrated range {lo:.1}-{hi:.1} deg of this model and wall at D {diameter}"),
-            &format!("an angle in [{lo:.1}, {hi:.1}] degrees, or wall.a_w directly"),
-        )),
+    if size.is_finite() {
+        sizes.sort_by(|a, b| (a / size).ln().abs().total_cmp(&(b / size).ln().abs()));
+    } else {
+        sizes.reverse();
     }
+    let mut ranges = Vec::new();
+    for &diameter in &sizes {
+        let points: Vec<AnglePoint> = rows
+            .iter()
+            .filter(|p| p.diameter == diameter)
+            .map(|p| (p.a_w_over_a, p.angle))
+            .collect();
+        match interpolate(&points, angle) {
+            Ok((a_w_over_a, between)) => {
+                return Ok(Resolved {
+                    a_w_over_a,
+                    diameter,
+                    between,
+                })
+            }
+            Err((lo, hi)) => ranges.push(format!("{lo:.1}-{hi:.1} deg at D {diameter}")),
+        }
+    }
+    Err(SceneError::new(
+        "wall.contact_angle",
+        &format!(
+            "{angle} deg is outside the calibrated range of this model and wall ({})",
+            ranges.join("; ")
+        ),
+        "an angle within a calibrated range, or wall.a_w directly",
+    ))
 }
 
 #[cfg(test)]
