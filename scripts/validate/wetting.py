@@ -223,11 +223,26 @@ def calibrate(root):
         xs = [r["x"] for r in ga]
         c, nc = fit_c([(r["x"], r["mean"]) for r in ga])
         fits.append(f"{shape} wall, D {d:g}: c = {fmt(c, '.2f')} from {nc} points")
-        ok = hi >= 170 and lo <= 90
-        rows.append(dict(quantity=q, measured=f"angles {hi:.0f}-{lo:.0f} deg for a_w/a {min(xs):g}-{max(xs):g}",
-                         target="170 to 90 deg reachable",
-                         verdict=verdict(ok) + ("" if ok else f" (reachable {lo:.1f}-{hi:.1f} deg)"),
-                         note=f"{len(ga)} of {len(g)} runs with an angle; mean-field c {fmt(c, '.2f')}"))
+        # The table's range includes the 180 deg row of a_w = 0 (the interpolation reaches
+        # up to it), so the obtuse end is what the resolution can reach.
+        anchored = any((a["shape"], a["d"]) == (shape, d) for a in anchors)
+        reach_hi = 180.0 if anchored else hi
+        reference = sorted((r["x"], r["mean"]) for r in with_angle if (r["shape"], r["d"]) == (shape, 39.6))
+        if d != 39.6 and len(ga) < 4 and len(reference) >= 2:
+            # A few runs at another size: a check of the size dependence against D 39.6 at equal a_w/a.
+            diffs = [(r["mean"] - float(np.interp(r["x"], *zip(*reference))), r["x"]) for r in ga]
+            worst, xw = max(diffs, key=lambda p: abs(p[0]))
+            rows.append(dict(quantity=f"size check, {shape} wall, D {d:g} against D 39.6 at equal a_w/a",
+                             measured=", ".join(f"a_w/a {x:g}: {dv:+.1f} deg" for dv, x in diffs),
+                             target="within 5 deg", verdict=verdict(abs(worst) <= 5) + f" (largest {worst:+.1f} deg)",
+                             note=f"{len(ga)} runs; the table resolves angles in {lo:.1f}-{reach_hi:.1f} deg from these rows"))
+        else:
+            ok = reach_hi >= 170 and lo <= 90
+            rows.append(dict(quantity=q, measured=f"angles {hi:.0f}-{lo:.0f} deg for a_w/a {min(xs):g}-{max(xs):g}"
+                             + (" (and 180 at a_w 0)" if anchored else ""),
+                             target="170 to 90 deg reachable",
+                             verdict=verdict(ok) + ("" if ok else f" (reachable {lo:.1f}-{reach_hi:.1f} deg)"),
+                             note=f"{len(ga)} of {len(g)} runs with an angle; mean-field c {fmt(c, '.2f')}"))
         summary.append(f"{shape} wall D {d:g}: {hi:.1f}-{lo:.1f} deg over a_w/a {min(xs):g}-{max(xs):g}"
                        + (f", mean-field c {c:.2f}" if c is not None else ""))
     # Plane against particles at D 39.6, at equal a_w/a.
