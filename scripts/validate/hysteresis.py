@@ -131,8 +131,10 @@ def measure(shape, name):
              adv=math.nan, rec=math.nan, adv_std=math.nan, rec_std=math.nan, n_angles=0, ts=[], advs=[], recs=[],
              why=None)
     wx = sc.get("wall", {}).get("x")
-    if wx and len(wx) == 2 and math.isfinite(shift) and x[-1] > wx[1] - 25.0:
-        notes.append(f"the drop's centre is at x {x[-1]:.0f}, near the wall's end {wx[1]:g}")
+    r["at_end"] = bool(wx and len(wx) == 2 and math.isfinite(shift) and x[-1] > wx[1] - 25.0)
+    if r["at_end"]:
+        notes.append(f"the drop's centre is at x {x[-1]:.0f}, near the wall's end {wx[1]:g}: its angles are not used "
+                     "for the zero-speed extrapolation")
     if shape == "particles":
         r["state"] = ("pinned" if math.isfinite(speed) and abs(speed) < PIN_SPEED and abs(shift) < PIN_DISTANCE
                       else "sliding")
@@ -221,7 +223,7 @@ if part:
         static_words = (f"on the particle wall the drop is pinned at G {p['G']:g} and slides at G {s['G']:g}: the static "
                         f"retention force per unit length lies between M G {p['drive']:.3f} and {s['drive']:.3f}")
     elif sliding:
-        fit = [r for r in sliding if math.isfinite(r["hyst"]) and math.isfinite(r["speed"])]
+        fit = [r for r in sliding if math.isfinite(r["hyst"]) and math.isfinite(r["speed"]) and not r.get("at_end")]
         if len(fit) >= 2 and len({round(r["speed"], 12) for r in fit}) >= 2:
             k, h0 = np.polyfit([r["speed"] for r in fit], [r["hyst"] for r in fit], 1)
             extra = f"advancing - receding extrapolated linearly to zero speed from {len(fit)} runs: {h0:.1f} deg"
@@ -229,6 +231,13 @@ if part:
             extra = f"one sliding run with angles ({fit[0]['hyst']:.1f} deg at speed {fit[0]['speed']:.2e}): no extrapolation"
         else:
             extra = "no sliding run has side angles: no extrapolation"
+        # The smallest G that slides bounds the static retention: gamma (cos rec - cos adv) < M G,
+        # so the static hysteresis at the asked angle is below (M G / gamma) / sin(theta).
+        low = min(sliding, key=lambda r: r["G"])
+        theta = math.radians(low["asked"] or 100.0)
+        bound = math.degrees(low["drive"] / low["gamma"] / math.sin(theta)) if low.get("gamma") else math.nan
+        extra += (f"; sliding at G {low['G']:g} bounds the static retention by M G {low['drive']:.3f}, so the static "
+                  f"hysteresis is below {bound:.1f} deg at {math.degrees(theta):.0f} deg")
         static = "all runs slide: the corrugation acts as a friction, not a pinning; " + extra
         static_words = (f"on the particle wall the drop slides at every G ({', '.join(format(r['G'], 'g') for r in sliding)}): "
                         f"the corrugation acts as a friction, not a pinning ({extra})")

@@ -76,7 +76,15 @@ pub fn prepare<'d, const D: usize>(
             SVector::from_iterator(b.min.iter().copied()),
             SVector::from_iterator(b.max.iter().copied()),
         ),
-        (None, None) => Bounds::around(&all.position).for_scene_without_domain(physics.cutoffs().max()),
+        (None, None) => {
+            // A plane wall has no particles: its footprint enters the box as the
+            // particle wall's particles do.
+            let mut points = all.position.clone();
+            if let Some(w) = &scene.wall {
+                points.extend(crate::scene::wall::plane_wall_corners::<D>(w));
+            }
+            Bounds::around(&points).for_scene_without_domain(physics.cutoffs().max())
+        }
     };
     let n_total = all.len() as u64;
     let n_fluid = (0..all.len()).filter(|&i| all.is_fluid(i)).count() as u64;

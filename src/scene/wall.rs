@@ -55,6 +55,34 @@ pub fn row_heights(wall: &WallSection) -> Vec<f64> {
         .collect()
 }
 
+/// The corners of a plane wall's footprint (x, and z in 3D, at the top and
+/// the bottom row): the box of a scene without `[domain]` takes them in, as
+/// it takes in the particles of a particle wall. Empty for a particle wall.
+pub fn plane_wall_corners<const D: usize>(wall: &WallSection) -> Vec<SVector<f64, D>> {
+    if wall.shape != super::schema::WallShape::Plane {
+        return Vec::new();
+    }
+    let zs: Vec<f64> = match (&wall.z, D) {
+        (Some(z), 3) => vec![z[0], z[1]],
+        _ => vec![0.0],
+    };
+    let mut out = Vec::new();
+    for &y in &[wall.y, wall_bottom(wall)] {
+        for &x in &[wall.x[0], wall.x[1]] {
+            for &z in &zs {
+                let mut p = SVector::<f64, D>::zeros();
+                p[0] = x;
+                p[1] = y;
+                if D == 3 {
+                    p[2] = z;
+                }
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
 /// The height of the wall's bottom row: a fluid particle below it is behind the wall.
 pub fn wall_bottom(wall: &WallSection) -> f64 {
     wall.y - (wall.rows as f64 - 1.0) * wall.spacing * ROW_GAP_FRACTION
