@@ -10,13 +10,41 @@ pub struct VdwEos {
     pub b: f64,
     /// Boltzmann constant k (paper: 1).
     pub k: f64,
+    /// `material.continued_above` as a fraction of the pole 1/b (docs/model.md
+    /// §3, the continued EOS): above rho_x = fraction / b the repulsive factor
+    /// 1/(1 - b rho) goes on as its tangent at rho_x, so the pole cannot be
+    /// reached. None: the paper's EOS.
+    pub continued_above: Option<f64>,
 }
 
 impl VdwEos {
-    /// Short-range repulsive pressure p_s = rho k T / (1 - b rho).
+    /// The repulsive factor f(rho) = 1/(1 - b rho) and its slope df/drho; above
+    /// rho_x (`continued_above`) the tangent at rho_x: value and slope match there.
+    #[inline]
+    pub fn repulsive_factor(&self, rho: f64) -> (f64, f64) {
+        match self.continued_above {
+            Some(fraction) if rho > fraction / self.b => {
+                let rho_x = fraction / self.b;
+                let one_minus = 1.0 - fraction;
+                let slope = self.b / (one_minus * one_minus);
+                (1.0 / one_minus + slope * (rho - rho_x), slope)
+            }
+            _ => {
+                let one_minus = 1.0 - self.b * rho;
+                (1.0 / one_minus, self.b / (one_minus * one_minus))
+            }
+        }
+    }
+
+    /// Short-range repulsive pressure p_s = rho k T f(rho), f = 1/(1 - b rho)
+    /// (continued linearly above rho_x when `continued_above` is set).
     #[inline]
     pub fn repulsive_pressure(&self, rho: f64, temperature: f64) -> f64 {
-        rho * self.k * temperature / (1.0 - self.b * rho)
+        match self.continued_above {
+            // The paper's arithmetic, bit for bit, below rho_x and without the option.
+            Some(fraction) if rho > fraction / self.b => rho * self.k * temperature * self.repulsive_factor(rho).0,
+            _ => rho * self.k * temperature / (1.0 - self.b * rho),
+        }
     }
 
     /// Long-range attractive pressure p_L = -a rhoL^2.
@@ -33,8 +61,17 @@ impl VdwEos {
     /// Squared sound speed dp_s/drho + dp_L/drho, clipped at zero (docs/model.md §21).
     #[inline]
     pub fn sound_speed_sq(&self, rho: f64, temperature: f64) -> f64 {
-        let one_minus = 1.0 - self.b * rho;
-        let c2 = self.k * temperature / (one_minus * one_minus) - 2.0 * self.a * rho;
+        let c2 = match self.continued_above {
+            Some(fraction) if rho > fraction / self.b => {
+                // d(rho k T f)/drho = k T (f + rho f').
+                let (f, slope) = self.repulsive_factor(rho);
+                self.k * temperature * (f + rho * slope) - 2.0 * self.a * rho
+            }
+            _ => {
+                let one_minus = 1.0 - self.b * rho;
+                self.k * temperature / (one_minus * one_minus) - 2.0 * self.a * rho
+            }
+        };
         c2.max(0.0)
     }
 
@@ -46,6 +83,16 @@ impl VdwEos {
     /// Critical density rho_c = 1 / (3b).
     pub fn critical_density(&self) -> f64 {
         1.0 / (3.0 * self.b)
+    }
+
+    /// The density at which a run stops (`run.density_limit` = `limit`): limit/b
+    /// near the pole; with the continued EOS, which has no pole, 2 limit/b
+    /// (twice the pole's density: particles piled onto each other).
+    pub fn density_stop(&self, limit: f64) -> f64 {
+        match self.continued_above {
+            Some(_) => 2.0 * limit / self.b,
+            None => limit / self.b,
+        }
     }
 
     /// The density of the pole, 1/b, where p_s diverges.

@@ -77,7 +77,12 @@ impl<const D: usize> Physics<D> {
     /// does not name. `rho_liquid` turns a kinematic viscosity into a dynamic one.
     pub fn from_scene(scene: &Scene, rho_liquid: f64) -> Self {
         let m = &scene.material;
-        let eos = VdwEos { a: m.a, b: m.b, k: m.k };
+        let eos = VdwEos {
+            a: m.a,
+            b: m.b,
+            k: m.k,
+            continued_above: m.continued_above,
+        };
         let caloric_density = match m.caloric_density {
             CaloricDensityChoice::Short => CaloricDensity::Short,
             CaloricDensityChoice::Long => CaloricDensity::Long,

@@ -20,12 +20,19 @@ impl<const D: usize> Simulation<'_, D> {
             ));
         }
         let limit = self.limits.density_limit;
-        let pole = limit * self.physics.eos.pole_density();
-        if !(p.density[i] < pole) {
-            let detail = format!(
-                "{:.6} reached {limit}/b = {pole:.4} (the vdW pole is at 1/b; run.density_limit)",
-                p.density[i]
-            );
+        let stop = self.physics.eos.density_stop(limit);
+        if !(p.density[i] < stop) {
+            let detail = if self.physics.eos.continued_above.is_some() {
+                format!(
+                    "{:.6} reached 2 x {limit}/b = {stop:.4} (the continued EOS has no pole; particles piled up; run.density_limit)",
+                    p.density[i]
+                )
+            } else {
+                format!(
+                    "{:.6} reached {limit}/b = {stop:.4} (the vdW pole is at 1/b; run.density_limit; material.continued_above continues the EOS past it)",
+                    p.density[i]
+                )
+            };
             return Some(("density", detail));
         }
         // Energy mode: near the pole the vdW adiabat is steep (T ~ rho/(1 - b rho)

@@ -196,6 +196,10 @@ pub struct Material {
     /// Kernel shape of both kernels: "lucy" (the paper) or "wendland" (C2).
     #[serde(default)]
     pub kernel: KernelShape,
+    /// The continued EOS (docs/model.md §3): above this fraction of the pole
+    /// 1/b the repulsive factor 1/(1 - b rho) continues linearly (value and
+    /// slope matched), so the pole cannot be reached. Absent: the paper's EOS.
+    pub continued_above: Option<f64>,
 }
 
 fn default_caloric() -> CaloricDensityChoice {
@@ -214,6 +218,7 @@ impl Default for Material {
             temperature: default_temperature(),
             caloric_density: default_caloric(),
             kernel: KernelShape::Lucy,
+            continued_above: None,
         }
     }
 }

@@ -76,7 +76,7 @@ fn momentum_conserved_to_round_off() {
 
 // ---- energy conservation in energy mode ----
 
-fn energy_drift(extra: &str, steps: usize, dt: f64) -> (f64, f64, f64, f64) {
+fn energy_drift(extra: &str, steps: usize, dt: f64) -> (f64, f64, f64, f64, f64) {
     let text = format!(
         r#"
 dimension = 2
@@ -103,7 +103,8 @@ center = [0.0, 0.0]
     assert_eq!(physics.heat_capacity, 1.0);
     let domain = Domain::serial();
     let particles = solver::initial_particles::<2>(&setup, &physics, &domain).expect("initial particles");
-    assert_eq!(particles.n_owned, 100);
+    let n = particles.n_owned;
+    assert!(n >= 100);
     let lo = SVector::<f64, 2>::repeat(-60.0);
     let hi = SVector::<f64, 2>::repeat(60.0);
     let mut sim = solver::simulation(physics, particles, &domain, lo, hi, dt);
@@ -124,30 +125,34 @@ center = [0.0, 0.0]
     let mut worst: f64 = 0.0;
     let mut ke_max: f64 = 0.0;
     let mut pot_max: f64 = 0.0;
+    let mut rho_max: f64 = 0.0;
     for _ in 0..steps {
         sim.step();
-        assert!(sim.check_state().is_none(), "state went bad at step {}", sim.step);
+        if let Some(bad) = sim.check_state() {
+            panic!("state went bad at step {}: {bad:?}", sim.step);
+        }
         let d = measure(&domain, &sim.particles, &sim.physics, &sim.neighbors, None);
         worst = worst.max((d.total_energy - e0.total_energy).abs());
         ke_max = ke_max.max(d.kinetic_energy);
         pot_max = pot_max.max(d.potential_energy);
+        rho_max = rho_max.max(d.max_density);
     }
     let e1 = measure(&domain, &sim.particles, &sim.physics, &sim.neighbors, None);
-    let t_mean = sim.particles.temperature.iter().sum::<f64>() / 100.0;
+    let t_mean = sim.particles.temperature.iter().sum::<f64>() / n as f64;
     println!(
-        "energy mode {extra:?}, dt {dt}, {steps} steps: E0 = {:.6}, E_end = {:.6}, rel drift {:.3e} (worst {:.3e}); max KE {ke_max:.4}, max core potential {pot_max:.3e}, mean T end {t_mean:.4}",
+        "energy mode {extra:?}, dt {dt}, {steps} steps: E0 = {:.6}, E_end = {:.6}, rel drift {:.3e} (worst {:.3e}); max KE {ke_max:.4}, max core potential {pot_max:.3e}, max density {rho_max:.4}, mean T end {t_mean:.4}",
         e0.total_energy,
         e1.total_energy,
         (e1.total_energy - e0.total_energy).abs() / e0.total_energy.abs(),
         worst / e0.total_energy.abs()
     );
     assert!(ke_max > 1e-2, "the block must move (max KE {ke_max})");
-    (e0.total_energy, e1.total_energy, worst, ke_max)
+    (e0.total_energy, e1.total_energy, worst, ke_max, rho_max)
 }
 
 #[test]
 fn energy_conserved_in_energy_mode() {
-    let (e0, e1, worst, _) = energy_drift("", 1000, 0.005);
+    let (e0, e1, worst, _, _) = energy_drift("", 1000, 0.005);
     let rel = (e1 - e0).abs() / e0.abs();
     assert!(rel < 1e-4, "|E_end - E_0| / |E_0| = {rel:.3e} (E0 {e0}, E_end {e1})");
     assert!(worst / e0.abs() < 1e-4, "worst energy error {:.3e}", worst / e0.abs());
@@ -155,7 +160,7 @@ fn energy_conserved_in_energy_mode() {
 
 #[test]
 fn energy_conserved_in_energy_mode_with_conduction() {
-    let (e0, e1, worst, _) = energy_drift("[conduction]\nkappa = 1.0", 1000, 0.005);
+    let (e0, e1, worst, _, _) = energy_drift("[conduction]\nkappa = 1.0", 1000, 0.005);
     let rel = (e1 - e0).abs() / e0.abs();
     assert!(
         rel < 1e-4,
@@ -164,6 +169,27 @@ fn energy_conserved_in_energy_mode_with_conduction() {
     assert!(
         worst / e0.abs() < 1e-4,
         "with conduction: worst energy error {:.3e}",
+        worst / e0.abs()
+    );
+}
+
+#[test]
+fn energy_conserved_in_energy_mode_with_the_continued_eos() {
+    // A second block, set down compressed (spacing 0.74: its summation density
+    // starts above rho_x = 0.9/b = 1.8), expands through the continued branch;
+    // u = c_v T - a rho* keeps the bookkeeping exact for any repulsive factor.
+    let second = "[[drop]]\nshape = \"block\"\nn = [10, 10]\nspacing = 0.74\ncenter = [25.0, 0.0]";
+    let extra = format!("[material]\ncontinued_above = 0.9\n{second}");
+    let (e0, e1, worst, _, rho_max) = energy_drift(&extra, 1000, 0.005);
+    assert!(
+        rho_max > 1.8,
+        "the block never passed rho_x = 1.8 (max density {rho_max}): the test would not test the continuation"
+    );
+    let rel = (e1 - e0).abs() / e0.abs();
+    assert!(rel < 1e-4, "continued EOS: |E_end - E_0| / |E_0| = {rel:.3e}");
+    assert!(
+        worst / e0.abs() < 1e-4,
+        "continued EOS: worst energy error {:.3e}",
         worst / e0.abs()
     );
 }

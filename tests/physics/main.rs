@@ -37,7 +37,12 @@ use nalgebra::SVector;
 /// with no effect at all: tests switch on the ones they need.
 fn bare_physics<const D: usize>() -> Physics<D> {
     Physics {
-        eos: VdwEos { a: 2.0, b: 0.5, k: 1.0 },
+        eos: VdwEos {
+            a: 2.0,
+            b: 0.5,
+            k: 1.0,
+            continued_above: None,
+        },
         heat_capacity: D as f64 / 2.0,
         short: Kernel::lucy(2.5),
         long: None,

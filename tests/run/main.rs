@@ -7,6 +7,7 @@
 #[path = "../support/mod.rs"]
 mod support;
 
+mod eos;
 mod health;
 mod liquid;
 mod setup;

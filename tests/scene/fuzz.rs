@@ -137,7 +137,12 @@ fn outcome_of(result: &Result<RunSummary, RunError>) -> String {
 // valid scenes
 // ---------------------------------------------------------------------------
 
-const EOS: VdwEos = VdwEos { a: 2.0, b: 0.5, k: 1.0 };
+const EOS: VdwEos = VdwEos {
+    a: 2.0,
+    b: 0.5,
+    k: 1.0,
+    continued_above: None,
+};
 
 #[derive(Clone, Debug)]
 struct DropSpec {

@@ -37,7 +37,12 @@ pub(super) fn material(m: &Material) -> Result<Liquid, SceneError> {
             "h_long > h (the paper uses H = 2h; H = h gives no stable drop)",
         ));
     }
-    let eos = VdwEos { a: m.a, b: m.b, k: m.k };
+    let eos = VdwEos {
+        a: m.a,
+        b: m.b,
+        k: m.k,
+        continued_above: m.continued_above,
+    };
     let t_c = eos.critical_temperature();
     if !(m.temperature > 0.0 && m.temperature < t_c) {
         return Err(err(
@@ -56,6 +61,16 @@ pub(super) fn material(m: &Material) -> Result<Liquid, SceneError> {
             "a temperature at which the vdW liquid is stable in vacuum (e.g. 0.3-0.6 for a = 2, b = 0.5)",
         )
     })?;
+    if let Some(fraction) = m.continued_above {
+        let liquid_fraction = rho_liquid * m.b;
+        if !(fraction > liquid_fraction && fraction < 1.0) {
+            return Err(err(
+                "material.continued_above",
+                format!("{fraction} is not between the liquid's b rho_l = {liquid_fraction:.4} at T {} and 1", m.temperature),
+                "a fraction of the pole 1/b above the free liquid's density and below 1 (e.g. 0.95), so that the liquid's equilibrium is unchanged",
+            ));
+        }
+    }
     Ok(Liquid {
         eos,
         critical_temperature: t_c,

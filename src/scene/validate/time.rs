@@ -142,7 +142,12 @@ mod tests {
 
     fn eos(scene: &Scene) -> (VdwEos, f64) {
         let m = &scene.material;
-        let eos = VdwEos { a: m.a, b: m.b, k: m.k };
+        let eos = VdwEos {
+            a: m.a,
+            b: m.b,
+            k: m.k,
+            continued_above: m.continued_above,
+        };
         let rho = eos.zero_pressure_liquid_density(m.temperature).unwrap();
         (eos, rho)
     }
