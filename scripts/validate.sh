@@ -311,8 +311,63 @@ case_hysteresis() {
   $py scripts/validate/hysteresis.py "$root"
 }
 
+# The impact's snapshot interval: every 0.25 ms at the dt cap 0.05 (events are
+# timed to the snapshot interval, docs/analysis.md), i.e. every 20 (D / 19.8)^1.5
+# steps (the time unit shrinks as D^-1.5 under We matching); IMPACT_EVERY D [K]
+# gives K times that.
+impact_every() { awk -v d="$1" -v k="${2:-1}" 'BEGIN {printf "%d", k * 20 * (d / 19.8) ^ 1.5 + 0.5}'; }
+# impact_size D: the --set keys of input/impact.toml at drop diameter D. A
+# larger drop relaxes longer (the sound crossing time grows with D), and above
+# D 79.2 the wall and box grow with D (the film spreads in proportion).
+impact_size() {
+  awk -v d="$1" 'BEGIN {
+    s = (d > 79.2 ? d / 79.2 : 1)
+    printf "--set drop.0.diameter=%s --set relax.steps=%d", d, 2000 * s
+    if (s > 1) printf " --set wall.x=[%.1f,%.1f] --set domain.min=[%.1f,-100.0] --set domain.max=[%.1f,%.1f]", -600 * s, 600 * s, -700 * s, 700 * s, 700 * s
+  }'
+}
+
+# The shipped impact converged (issue 15): the drop of input/impact.toml at
+# D 79.2 (the impact case's run), 112 and 158.4 (CONVERGE_D), and D 79.2 at half
+# the time step (cap and Courant number halved), to 56 ms each; converge.py
+# tabulates the main drop's events against resolution with a Richardson
+# extrapolation. D 158.4 takes about an hour on 2 cores.
+case_converge() {
+  local d
+  # shellcheck disable=SC2046
+  [ -f "$root/impact/d79.2/diagnostics.csv" ] || run impact/d79.2 input/impact.toml $(impact_size 79.2) \
+    --set output.snapshot_every="$(impact_every 79.2)"
+  for d in ${CONVERGE_D:-158.4 112.0}; do
+    # shellcheck disable=SC2046
+    run "converge/d$d" input/impact.toml $(impact_size "$d") --set output.snapshot_every="$(impact_every "$d")"
+  done
+  # shellcheck disable=SC2046
+  run converge/d79.2-dt2 input/impact.toml $(impact_size 79.2) --set time.dt_max=0.025 --set time.cfl=0.125 \
+    --set output.snapshot_every="$(impact_every 79.2 2)"
+  $py scripts/validate/converge.py "$root"
+}
+
+# Beyond the paper (issue 15): the D 79.2 impact on 150 and 170 deg walls at
+# 0.8 m/s, and on the 170 deg wall at 0.65 and 0.3 m/s too (the contact time of
+# a bouncing drop, Richard, Clanet & Quere 2002); 100 deg is the impact case's
+# run. rebound.py reports which rebound, the contact time and the restitution.
+case_rebound() {
+  local angle u
+  for angle in ${REBOUND_ANGLES-170 150}; do
+    # shellcheck disable=SC2046
+    run "rebound/t$angle-u0.8" input/impact.toml $(impact_size 79.2) --set "wall.contact_angle=$angle" \
+      --set output.snapshot_every="$(impact_every 79.2)"
+  done
+  for u in ${REBOUND_SPEEDS-0.65 0.3}; do
+    # shellcheck disable=SC2046
+    run "rebound/t170-u$u" input/impact.toml $(impact_size 79.2) --set wall.contact_angle=170 \
+      --set "units.speed=\"$u m/s\"" --set output.snapshot_every="$(impact_every 79.2)"
+  done
+  $py scripts/validate/rebound.py "$root"
+}
+
 cases=("$@")
-all=(formation laplace oscillation coalescence impact sweeps sessile walls accuracy liquid wetting angles hysteresis)
+all=(formation laplace oscillation coalescence impact converge rebound sweeps sessile walls accuracy liquid wetting angles hysteresis)
 [ ${#cases[@]} -eq 0 ] && cases=("${all[@]}")
 for c in "${cases[@]}"; do
   declare -F "case_$c" >/dev/null || { echo "validate: unknown case '$c' (${all[*]})" >&2; exit 2; }

@@ -1,11 +1,14 @@
-//! Global diagnostics: energies, spread diameter, apex height, densest
-//! particle, centre of mass and the four-fold shape mode of a 2D drop.
+//! Global diagnostics: energies, spread diameter, apex height, thinnest
+//! film, densest particle, centre of mass and the four-fold shape mode of a
+//! 2D drop.
 
+use crate::analysis::film::FilmColumns;
 use crate::domain::Domain;
 use crate::exact_sum::ExactSum;
 use crate::neighbors::NeighborList;
 use crate::particles::{Kind, Particles};
 use crate::physics::Physics;
+use nalgebra::SVector;
 
 /// A fluid particle with fewer fluid neighbours inside h than this is
 /// "ejected" and left out of spread and apex (a particle on a drop's surface
@@ -29,6 +32,11 @@ pub struct Diagnostics {
     /// Lowest attached fluid y above the wall surface: the drop has lifted
     /// off when this exceeds the wall's core range.
     pub bottom_height: f64,
+    /// The thinnest film of the attached fluid on the wall (length, not over
+    /// H): `FilmColumns::thinnest` of their volumes m/rho in columns of h/2,
+    /// as `dropmpi analyse` measures it for the main drop. None without a wall
+    /// or while no attached particle is within the wall's core range.
+    pub thinnest_film: Option<f64>,
     pub max_density: f64,
     pub n_fluid: u64,
     pub center_of_mass: Vec<f64>,
@@ -68,6 +76,7 @@ pub fn measure<const D: usize>(
     );
     let mut n_fluid = 0u64;
     let mut n_excluded = 0u64;
+    let mut attached = Vec::new();
     let mut excluded_energy = ExactSum::new();
     for i in (0..p.n_owned).filter(|&i| p.kind[i] == Kind::Excluded) {
         let m = p.mass[i];
@@ -123,6 +132,7 @@ pub fn measure<const D: usize>(
             x_hi = x_hi.max(x[0]);
             y_lo = y_lo.min(x[1]);
             y_hi = y_hi.max(x[1]);
+            attached.push(i);
         }
         rho_hi = rho_hi.max(p.density[i]);
         n_fluid += 1;
@@ -131,12 +141,23 @@ pub fn measure<const D: usize>(
     let internal = domain.global_exact_sum(&internal);
     let potential = domain.global_exact_sum(&potential);
     let mass = domain.global_exact_sum(&mass);
-    let center_of_mass = moment.iter().map(|m| domain.global_exact_sum(m) / mass).collect();
+    let center_of_mass: Vec<f64> = moment.iter().map(|m| domain.global_exact_sum(m) / mass).collect();
     let momentum = momentum.iter().map(|m| domain.global_exact_sum(m)).collect();
     let x_lo = domain.global_min(x_lo);
     let x_hi = domain.global_max(x_hi);
     let y_lo = domain.global_min(y_lo);
     let y_hi = domain.global_max(y_hi);
+    let touching = match (&physics.wall, wall_top) {
+        (Some(w), Some(top)) => y_lo - top < w.core.range,
+        _ => false,
+    };
+    let thinnest_film = if touching {
+        let mut axis = SVector::<f64, D>::zeros();
+        axis.iter_mut().zip(&center_of_mass).for_each(|(a, c)| *a = *c);
+        thinnest_film_of(domain, p, &attached, axis, (x_lo, x_hi), 0.5 * physics.short.h)
+    } else {
+        None
+    };
     Diagnostics {
         kinetic_energy: kinetic,
         internal_energy: internal,
@@ -145,6 +166,7 @@ pub fn measure<const D: usize>(
         spread_diameter: x_hi - x_lo,
         apex_height: y_hi - wall_top.unwrap_or(0.0),
         bottom_height: y_lo - wall_top.unwrap_or(0.0),
+        thinnest_film,
         max_density: domain.global_max(rho_hi),
         n_fluid: domain.global_sum_u64(n_fluid),
         center_of_mass,
@@ -152,6 +174,47 @@ pub fn measure<const D: usize>(
         n_excluded: domain.global_sum_u64(n_excluded),
         excluded_energy: domain.global_exact_sum(&excluded_energy),
     }
+}
+
+/// Volumes are summed as integers of 2^-32 so that the columns, and so the
+/// film, have the same bits on any rank count.
+const FILM_VOLUME_QUANTUM: f64 = 4294967296.0;
+/// More columns than this (a spread of 10^6 h/2) is not a film: no value.
+const FILM_MAX_COLUMNS: usize = 1 << 20;
+
+/// The thinnest film of the `attached` owned particles over all ranks
+/// (collective): columns along x between the global `x_range` (2D), rings out
+/// to the farthest attached particle from the vertical axis through `axis`
+/// (3D), each rank binning its own particles.
+fn thinnest_film_of<const D: usize>(
+    domain: &Domain,
+    p: &Particles<D>,
+    attached: &[usize],
+    axis: SVector<f64, D>,
+    x_range: (f64, f64),
+    bin: f64,
+) -> Option<f64> {
+    let probe = FilmColumns::new(axis, 0.0, 0.0, bin);
+    let (lo, hi) = if D == 3 {
+        let far = attached.iter().map(|&i| probe.lateral(&p.position[i])).fold(0.0, f64::max);
+        (0.0, domain.global_max(far))
+    } else {
+        (x_range.0 - axis[0], x_range.1 - axis[0])
+    };
+    if !(hi >= lo) || (hi - lo) / bin >= FILM_MAX_COLUMNS as f64 {
+        return None;
+    }
+    let columns = FilmColumns::new(axis, lo, hi, bin);
+    let mut local = vec![0u64; columns.count];
+    for &i in attached {
+        local[columns.index(&p.position[i])] += (p.mass[i] / p.density[i] * FILM_VOLUME_QUANTUM).round() as u64;
+    }
+    let volume: Vec<f64> = domain
+        .global_sum_u64_vec(&local)
+        .iter()
+        .map(|&q| q as f64 / FILM_VOLUME_QUANTUM)
+        .collect();
+    columns.thinnest(&volume)
 }
 
 /// Four-fold shape mode m4 = |sum r^4 e^{4 i theta}| / sum r^4 about the

@@ -3,6 +3,7 @@
 //! checkpoints and telling its progress after every step; then the report.
 //! The loop below reads as the step list of docs/parallel.md.
 
+pub mod film_watch;
 pub mod health;
 pub mod output;
 pub mod progress;
@@ -92,6 +93,15 @@ fn run_dimension<const D: usize>(
             output_dir.display()
         );
     }
+    let mut film = scene.wall.as_ref().and_then(|w| {
+        // The scene's drop diameter, or for other scenes the diameter of the
+        // fluid's volume at the liquid density.
+        let diameter = match scene.drops.as_slice() {
+            [one] if one.diameter.is_some() => one.diameter.unwrap_or_default(),
+            _ => film_watch::equivalent_diameter(D, n_fluid as f64 * scene.material.mass / setup.rho_liquid),
+        };
+        film_watch::FilmWatch::new(w.film_warning, scene.material.h_long(), diameter, D, setup.units)
+    });
     let mut progress = Progress::start(&mut sim, n_fluid, setup.units);
     let mut good = LastGood::of(&sim);
     while !end.reached(&sim) {
@@ -109,6 +119,10 @@ fn run_dimension<const D: usize>(
         let clock = std::time::Instant::now();
         if sim.step.is_multiple_of(scene.output.diagnostics_every) || final_step {
             last = output.row(&sim)?;
+            let warning = film.as_mut().and_then(|f| f.observe(&last, sim.step, sim.time));
+            if let (Some(w), true) = (warning, domain.is_root()) {
+                log::warn!("{w}");
+            }
         }
         if sim.step.is_multiple_of(scene.output.snapshot_every) || final_step {
             output.snapshot(&sim)?;
@@ -119,6 +133,9 @@ fn run_dimension<const D: usize>(
     }
     output.flush_rows_agreed()?;
     progress.report(&sim, &last);
+    if let (Some(line), true) = (film.as_ref().and_then(|f| f.report()), domain.is_root()) {
+        log::warn!("{line}");
+    }
     Ok(RunSummary {
         steps: sim.step,
         time: sim.time,

@@ -78,7 +78,7 @@ impl<'d, const D: usize> Output<'d, D> {
         let csv_path = output_dir.join("diagnostics.csv");
         let header: Vec<String> = {
             let d = diagnostics::measure(domain, &sim.particles, &sim.physics, &sim.neighbors, wall_top);
-            diagnostics_row(sim, &d, setup.units.as_ref())
+            diagnostics_row(sim, &d, setup.units.as_ref(), scene.material.h_long())
                 .iter()
                 .map(|c| c.0.to_string())
                 .collect()
@@ -145,7 +145,7 @@ impl<'d, const D: usize> Output<'d, D> {
     /// Measure the state and append its row to `diagnostics.csv`. Collective.
     pub fn row(&mut self, sim: &Simulation<D>) -> Result<Diagnostics, RunError> {
         let d = self.measure(sim);
-        let values: Vec<f64> = diagnostics_row(sim, &d, self.units.as_ref())
+        let values: Vec<f64> = diagnostics_row(sim, &d, self.units.as_ref(), self.h_long)
             .iter()
             .map(|c| c.1)
             .collect();
@@ -219,10 +219,12 @@ fn write_scene_record(scene: &Scene, output_dir: &Path, ranks: u64) -> Result<()
 
 /// One row of diagnostics.csv as (column, value) pairs: the header is the
 /// list of names, so the two cannot drift apart. Collective (m4 in 2D).
+/// The film is given over `h_long` (H), blank while the liquid is off the wall.
 fn diagnostics_row<const D: usize>(
     sim: &Simulation<D>,
     d: &Diagnostics,
     units: Option<&UnitMap>,
+    h_long: f64,
 ) -> Vec<(&'static str, f64)> {
     let mut row = vec![
         ("step", sim.step as f64),
@@ -237,6 +239,10 @@ fn diagnostics_row<const D: usize>(
         ("bottom_height", d.bottom_height),
         ("max_density", d.max_density),
         ("n_fluid", d.n_fluid as f64),
+        (
+            "thinnest_film_over_H",
+            d.thinnest_film.map_or(f64::NAN, |t| t / h_long),
+        ),
     ];
     for (name, value) in ["com_x", "com_y", "com_z"].iter().zip(&d.center_of_mass) {
         row.push((name, *value));

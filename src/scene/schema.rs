@@ -489,6 +489,16 @@ pub struct WallSection {
     /// from the calibration table (src/scene/contact_angle.csv) of this model
     /// variant and wall.
     pub contact_angle: Option<f64>,
+    /// The run log warns when the film of the liquid on the wall thins below
+    /// this many H (the attraction's range): at about H it ruptures by the
+    /// model's own van der Waals thin-film instability (docs/model.md). 0 turns
+    /// the warning off.
+    #[serde(default = "default_film_warning")]
+    pub film_warning: f64,
+}
+
+fn default_film_warning() -> f64 {
+    2.0
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]

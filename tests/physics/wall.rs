@@ -33,6 +33,7 @@ fn wall_section(shape: WallShape, a_w: Option<f64>) -> WallSection {
         shape,
         a_w,
         contact_angle: None,
+        film_warning: 2.0,
     }
 }
 

@@ -1,7 +1,8 @@
 //! The continued equation of state (`material.continued_above`, docs/model.md
 //! §3): the paper-sized drop at 0.8 m/s drives its contact zone into the
 //! density pole and the run stops there (exit 3); with the repulsive factor
-//! continued above 0.95/b the same impact runs through its spreading.
+//! continued above 0.95/b, as `input/impact.toml` ships, the same impact runs
+//! through its spreading.
 
 use crate::support::{self, scene};
 
@@ -12,13 +13,18 @@ fn the_paper_sized_impact_stops_at_the_pole_and_runs_through_with_the_continued_
         "units.end=\"4 ms\"",
         "output.snapshot_every=100000",
     ];
-    let out = support::scratch("run", "eos-pole").join("out");
-    let stderr = support::run_expecting(1, &scene("impact.toml"), &base, &out, &[], 3);
+    // The shipped scene without the option: the paper's equation of state.
+    let dir = support::scratch("run", "eos-pole");
+    let shipped = std::fs::read_to_string(scene("impact.toml")).unwrap();
+    let line = "continued_above = 0.95\n";
+    assert!(shipped.contains(line), "input/impact.toml no longer ships {line}");
+    let paper_eos = dir.join("impact-paper-eos.toml");
+    std::fs::write(&paper_eos, shipped.replace(line, "")).unwrap();
+    let out = dir.join("out");
+    let stderr = support::run_expecting(1, paper_eos.to_str().unwrap(), &base, &out, &[], 3);
     assert!(stderr.contains("reached 0.99/b"), "{stderr}");
     let out = support::scratch("run", "eos-continued").join("out");
-    let mut sets: Vec<&str> = base.to_vec();
-    sets.push("material.continued_above=0.95");
-    support::run_expecting(1, &scene("impact.toml"), &sets, &out, &[], 0);
+    support::run_expecting(1, &scene("impact.toml"), &base, &out, &[], 0);
     let d = support::diagnostics(&out);
     let rho_max = d["max_density"].iter().copied().fold(0.0, f64::max);
     let end_ms = *d["time_ms"].last().unwrap();

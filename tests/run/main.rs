@@ -8,6 +8,7 @@
 mod support;
 
 mod eos;
+mod film;
 mod health;
 mod liquid;
 mod setup;

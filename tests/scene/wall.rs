@@ -17,6 +17,7 @@ fn wall(strength: f64, spacing: f64) -> WallSection {
         shape: Default::default(),
         a_w: None,
         contact_angle: None,
+        film_warning: 2.0,
     }
 }
 

@@ -71,6 +71,13 @@ pub(super) fn wall(w: &WallSection, d: usize, h: f64, max_particles: u64) -> Res
             ));
         }
     }
+    if !(w.film_warning.is_finite() && w.film_warning >= 0.0) {
+        return Err(err(
+            "wall.film_warning",
+            format!("{} is not a finite number >= 0", w.film_warning),
+            "a film thickness in units of H at which the run log warns (default 2; 0: no warning)",
+        ));
+    }
     if let Some(angle) = w.contact_angle {
         if !(angle > 0.0 && angle <= 180.0) {
             return Err(err(
