@@ -34,7 +34,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from common import analysis_of, centre_radius, figure_path, ke_maxima, log_facts, run_cost, write_results  # noqa: E402
+from common import analysis_of, carried_blocks, centre_radius, figure_path, ke_maxima, log_facts, run_cost, write_results  # noqa: E402
 from droptools.diagnostics import load_diagnostics  # noqa: E402
 from droptools.snapshots import fluid, read_snapshot, snapshot_paths  # noqa: E402
 
@@ -296,7 +296,8 @@ if all("spread_end" in r for r in (i0, ih, i_f)):
 conv += ["", "The shipped impact runs at its dt cap 0.05 nearly throughout, so dt/2 is the fixed step 0.025; the coalescence "
          "scene's dt is fixed 0.01, so dt/2 is 0.005.", ""]
 lines += conv
-open(page, "w").write("\n".join(lines) + "\n")
+carried = carried_blocks(page)  # the converge case's section, kept
+open(page, "w").write("\n".join(lines) + "\n" + carried)
 print(f"written {page}")
 write_results(root, "accuracy", "Accuracy against cost and convergence", rows,
               "\n".join(conv[2:]) + "\n\nThe full study is `docs/accuracy-cost.md`.", ["accuracy-cost.png"])

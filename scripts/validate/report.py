@@ -15,7 +15,7 @@ import subprocess
 import sys
 
 root, page = sys.argv[1], sys.argv[2]
-order = ["formation", "laplace", "oscillation", "coalescence", "impact", "sessile", "wetting", "angles", "hysteresis",
+order = ["formation", "laplace", "oscillation", "coalescence", "impact", "converge", "rebound", "sessile", "wetting", "angles", "hysteresis",
          "walls", "sweeps", "accuracy", "liquid"]
 # The Laplace case of each other model variant (scripts/validate.sh laplace), after the paper's.
 variants = sorted(os.path.basename(os.path.dirname(p)) for p in glob.glob(os.path.join(root, "laplace-*", "results.json")))
@@ -26,7 +26,8 @@ TITLES = {"formation": "Drop formation", "laplace": "Laplace law", "oscillation"
           "coalescence": "Coalescence", "impact": "Impact at", "sessile": "Static contact angle",
           "walls": "Wall strength", "sweeps": "Speed and viscosity sweeps", "accuracy": "Accuracy against cost",
           "liquid": "A liquid, not a polycrystal", "wetting": "Wetting wall: contact angle against",
-          "angles": "Wetting wall: the asked contact angle", "hysteresis": "Contact-angle hysteresis"}
+          "angles": "Wetting wall: the asked contact angle", "hysteresis": "Contact-angle hysteresis",
+          "converge": "The impact converged", "rebound": "Rebound on 100, 150 and 170 deg walls"}
 TITLES.update({v: f"Laplace law and the surface tension table: model variant {v[len('laplace-'):]}" for v in variants})
 
 
@@ -91,7 +92,7 @@ summary = ["| case | quantity | measured | target | verdict |", "|---|---|---|--
 bodies = []
 carried, withdrawn = [], []
 # Cases whose verdicts are events, fragments or angles: `dropmpi analyse`'s since issue 11.
-ANALYSED = {"impact", "sessile", "walls", "sweeps", "accuracy"}
+ANALYSED = {"impact", "converge", "rebound", "sessile", "walls", "sweeps", "accuracy"}
 for case in order:
     path = os.path.join(root, case, "results.json")
     if not os.path.exists(path):
