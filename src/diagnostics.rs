@@ -196,7 +196,10 @@ fn thinnest_film_of<const D: usize>(
 ) -> Option<f64> {
     let probe = FilmColumns::new(axis, 0.0, 0.0, bin);
     let (lo, hi) = if D == 3 {
-        let far = attached.iter().map(|&i| probe.lateral(&p.position[i])).fold(0.0, f64::max);
+        let far = attached
+            .iter()
+            .map(|&i| probe.lateral(&p.position[i]))
+            .fold(0.0, f64::max);
         (0.0, domain.global_max(far))
     } else {
         (x_range.0 - axis[0], x_range.1 - axis[0])

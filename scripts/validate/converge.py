@@ -175,3 +175,11 @@ write_results(root, "converge", "The impact converged (issue 15)", rows, text, f
 page = os.path.join(REPO, "docs", "accuracy-cost.md")
 replace_block(page, "converge", "## The impact converged: resolution and dt (scripts/validate.sh converge)\n\n" + text +
               "\n\n" + "\n".join(f"![{f}](figures/validation/{f})" for f in figs))
+
+# The shipped setting (D 79.2) against the converged numbers, for verdicts.py (README).
+import json  # noqa: E402
+json.dump(dict(finest=finest, finest_minutes=None if finest is None or have[finest]["seconds"] is None else have[finest]["seconds"] / 60,
+               quantities={key: dict(label=label, unit=unit, shipped=have.get("D 79.2", {}).get("v", {}).get(key),
+                                     converged=converged[key][0], basis=converged[key][1])
+                           for key, label, unit in QUANTITIES}),
+          open(os.path.join(root, "converge", "converged.json"), "w"), indent=1)

@@ -30,7 +30,34 @@ def verdict(root):
     diameter = tomllib.load(open(os.path.join(out, "scene.toml"), "rb"))["drop"][0]["diameter"]
     return (f"Measured on the run of `input/impact.toml` as shipped (D {diameter:g}, {n:,} fluid "
             f"particles; `dropmpi analyse out/impact` reports the same for your run): {impact_summary(a)} "
-            f"({PAPER}; `docs/validation.md` has the numbers, snapshots and why).")
+            f"({PAPER}; `docs/validation.md` has the numbers, snapshots and why).{against_converged(root)}")
+
+
+# The events compared with the converged setting (scripts/validate/converge.py's converged.json).
+COMPARED = ("max_spread_ms", "max_spread_mm", "lift_off_ms", "apex_ms")
+
+
+def against_converged(root):
+    """' Against the converged setting (...): ...' from the converge case, or ''."""
+    path = os.path.join(root, "converge", "converged.json")
+    if not os.path.exists(path):
+        return ""
+    import json
+    c = json.load(open(path))
+    parts = []
+    for key in COMPARED:
+        q = c["quantities"][key]
+        if q["shipped"] is not None and q["converged"] not in (None, 0):
+            parts.append(f"{q['label']} {100 * (q['shipped'] / q['converged'] - 1):+.0f} %")
+        elif q["shipped"] is None and q["converged"] is None:
+            continue
+        else:
+            parts.append(f"{q['label']}: {'none' if q['shipped'] is None else 'one'} here, "
+                         f"{'none' if q['converged'] is None else 'one'} converged")
+    basis = {q["basis"] for k, q in c["quantities"].items() if k in COMPARED} - {"none"}
+    minutes = "" if c.get("finest_minutes") is None else f", {c['finest_minutes']:.0f} minutes on 2 cores"
+    return (f" Against the converged numbers ({' and '.join(sorted(basis))} of the resolution series, "
+            f"finest {c['finest']}: `input/impact-converged.toml`{minutes}), this scene's error: " + "; ".join(parts) + ".")
 
 
 def wrap(text):

@@ -38,7 +38,12 @@ impl<const D: usize> FilmColumns<D> {
     pub fn new(axis: SVector<f64, D>, lo: f64, hi: f64, bin: f64) -> Self {
         let first = if D == 3 { 0.0 } else { lo };
         let count = ((hi - first) / bin).floor().max(0.0) as usize + 1;
-        Self { axis, first, bin, count }
+        Self {
+            axis,
+            first,
+            bin,
+            count,
+        }
     }
 
     /// The lateral coordinate: x - axis x (2D), the distance from the axis (3D).
@@ -112,7 +117,10 @@ pub fn thinnest_film<const D: usize>(
     }
     let probe = FilmColumns::new(*axis, 0.0, 0.0, bin);
     let lo = points.iter().map(|x| probe.lateral(x)).fold(f64::INFINITY, f64::min);
-    let hi = points.iter().map(|x| probe.lateral(x)).fold(f64::NEG_INFINITY, f64::max);
+    let hi = points
+        .iter()
+        .map(|x| probe.lateral(x))
+        .fold(f64::NEG_INFINITY, f64::max);
     let columns = FilmColumns::new(*axis, lo, hi, bin);
     let mut per_column = vec![0.0f64; columns.count];
     for (x, v) in points.iter().zip(volume) {

@@ -106,7 +106,10 @@ impl FilmWatch {
         let broke = if thinnest.over_h > 0.0 {
             String::new()
         } else {
-            format!(" and ruptured (an empty column between the rims) at {}", self.when(&thinnest))
+            format!(
+                " and ruptured (an empty column between the rims) at {}",
+                self.when(&thinnest)
+            )
         };
         let particles = (keep / self.diameter).powi(self.dimension as i32);
         let same_drop = if self.units.is_some() {

@@ -239,10 +239,7 @@ fn diagnostics_row<const D: usize>(
         ("bottom_height", d.bottom_height),
         ("max_density", d.max_density),
         ("n_fluid", d.n_fluid as f64),
-        (
-            "thinnest_film_over_H",
-            d.thinnest_film.map_or(f64::NAN, |t| t / h_long),
-        ),
+        ("thinnest_film_over_H", d.thinnest_film.map_or(f64::NAN, |t| t / h_long)),
     ];
     for (name, value) in ["com_x", "com_y", "com_z"].iter().zip(&d.center_of_mass) {
         row.push((name, *value));

@@ -11,4 +11,5 @@ mod support;
 mod fuzz;
 mod init;
 mod shifting;
+mod shipped;
 mod wall;
