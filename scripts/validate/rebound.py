@@ -4,7 +4,8 @@
 0.3 m/s too. From `dropmpi analyse` (docs/analysis.md): which outcomes rebound (the main
 drop, at least half the fluid, leaves the wall), the contact time (first contact to
 lift-off), the maximum spread, and the restitution coefficient e = the main drop's upward
-centre-of-mass speed at lift-off over its downward speed at the start. For a bouncing drop
+centre-of-mass speed at lift-off over its downward speed at the start (negative: the drop
+left the wall still moving down, detached by a pinch-off at its foot rather than bounced). For a bouncing drop
 the contact time is nearly independent of the speed (Richard, Clanet & Quere 2002: about
 2.6 sqrt(rho R^3 / gamma) in 3D); it is given here over sqrt(rho R^3 / gamma) of the real
 drop (water, R 1.4 mm: 6.17 ms).
@@ -55,6 +56,9 @@ for angle, speed, out in runs:
     end = ending(out, a)
     if a is None:
         lines.append(f"| {angle} deg | {speed} | {end} | {minutes} | analysis refused: {err[-80:]} |" + " - |" * 5)
+        continue
+    if not end.startswith("ran to"):
+        lines.append(f"| {angle} deg | {speed} | {end} | {minutes} |" + " - |" * 6)
         continue
     m, fr = a["main_drop"], a["fragments"]
     share = m.get("lift_off_mass_fraction")
