@@ -36,6 +36,13 @@ pub struct Events {
 /// A spread maximum the drop recoils from by this fraction counts.
 pub const RECOIL: f64 = 0.05;
 
+/// A departure from the wall is a lift-off only when the drop stays off for
+/// this many snapshots in a row (or to the end of the run): a bottom that
+/// flickers past the wall's range for a snapshot or two while the drop is
+/// still recoiling on the wall is not a flight (the 170 deg impact of
+/// docs/validation.md did so for 0.4 ms before it left).
+pub const MIN_FLIGHT_SAMPLES: usize = 3;
+
 /// The first spread maximum in `start..end` that a recoil follows: the first
 /// sample that is the largest so far and after which the spread falls below
 /// (1 - RECOIL) of it before exceeding it; the largest when none does.
@@ -72,10 +79,13 @@ fn crossing(s: &[Sample], k: usize, range: f64) -> f64 {
 pub fn events(s: &[Sample], range: f64) -> Events {
     let touching = |k: usize| s[k].bottom < range;
     let next = |from: usize, want: bool| (from..s.len()).find(|&k| touching(k) == want);
+    // The first sample from `from` that starts a flight of MIN_FLIGHT_SAMPLES.
+    let flight_from =
+        |from: usize| (from..s.len()).find(|&k| (k..(k + MIN_FLIGHT_SAMPLES).min(s.len())).all(|j| !touching(j)));
     let mut ev = Events::default();
     let Some(contact) = next(0, true) else { return ev };
     ev.first_contact = Some(crossing(s, contact, range));
-    let leave = next(contact, false).unwrap_or(s.len());
+    let leave = flight_from(contact).unwrap_or(s.len());
     let at_max = first_maximum(s, contact, leave);
     ev.max_spread = Some(Event {
         time: s[at_max].time,
@@ -105,7 +115,7 @@ pub fn events(s: &[Sample], range: f64) -> Events {
     ev.apex_com = highest(|x| x.com_height);
     let Some(back) = back else { return ev };
     ev.second_contact = Some(crossing(s, back, range));
-    let leave_again = next(back, false).unwrap_or(s.len());
+    let leave_again = flight_from(back).unwrap_or(s.len());
     let at_second = first_maximum(s, back, leave_again);
     ev.second_max_spread = Some(Event {
         time: s[at_second].time,

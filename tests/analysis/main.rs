@@ -386,6 +386,23 @@ fn events_of_a_series() {
     let rising = events(&[s(0.0, 0.5, 1.0), s(1.0, 2.0, 1.0), s(2.0, 3.0, 1.0)], 1.0);
     assert!((rising.lift_off.unwrap() - (1.0 / 3.0)).abs() < 1e-12);
     assert_eq!(rising.apex, None);
+    // A bottom past the range for one snapshot, then on the wall again, is no
+    // flight: the lift-off is the departure that lasts MIN_FLIGHT_SAMPLES (3).
+    let flicker = events(
+        &[
+            s(0.0, 0.5, 1.0),
+            s(1.0, 0.5, 10.0),
+            s(2.0, 1.5, 8.0),
+            s(3.0, 0.5, 6.0),
+            s(4.0, 1.5, 4.0),
+            s(5.0, 2.0, 4.0),
+            s(6.0, 3.0, 4.0),
+        ],
+        1.0,
+    );
+    assert!((flicker.lift_off.unwrap() - 3.5).abs() < 1e-12, "{flicker:?}");
+    assert_eq!(flicker.second_contact, None);
+    assert_eq!(flicker.max_spread.unwrap().time, 1.0);
 }
 
 #[test]
