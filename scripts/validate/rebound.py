@@ -43,9 +43,19 @@ def restitution(a):
     return None if v_up is None or v_in <= 0 else v_up / v_in
 
 
+def adhesion_over_impact(angle, speed, spread_mm):
+    """The work to peel the film off the wall at its maximum spread, gamma (1 + cos theta)
+    per unit length of contact (2D: per unit depth), over the drop's kinetic energy at
+    impact, rho pi R^2 U^2 / 2: the share of the impact energy the recoil must give back
+    just to leave the wall."""
+    work = GAMMA * (1.0 + math.cos(math.radians(angle))) * spread_mm * 1e-3
+    return work / (0.5 * RHO * math.pi * RADIUS ** 2 * speed ** 2)
+
+
 lines = ["| wall | speed (m/s) | how it ended | wall-clock (min) | outcome | max spread (ms, mm) | contact time (ms) | "
-         "contact time / sqrt(rho R^3/gamma) | restitution e | fluid outside the main drop (most) |",
-         "|---|---|---|---|---|---|---|---|---|---|"]
+         "contact time / sqrt(rho R^3/gamma) | restitution e | adhesion work at max spread / impact energy | "
+         "fluid outside the main drop (most) |",
+         "|---|---|---|---|---|---|---|---|---|---|---|"]
 rows, said, fig_runs, contact = [], [], [], {}
 for angle, speed, out in runs:
     if not os.path.exists(f"{out}.log"):
@@ -55,10 +65,10 @@ for angle, speed, out in runs:
     minutes = "-" if cost["seconds"] is None else f"{cost['seconds'] / 60:.1f}"
     end = ending(out, a)
     if a is None:
-        lines.append(f"| {angle} deg | {speed} | {end} | {minutes} | analysis refused: {err[-80:]} |" + " - |" * 5)
+        lines.append(f"| {angle} deg | {speed} | {end} | {minutes} | analysis refused: {err[-80:]} |" + " - |" * 6)
         continue
     if not end.startswith("ran to"):
-        lines.append(f"| {angle} deg | {speed} | {end} | {minutes} |" + " - |" * 6)
+        lines.append(f"| {angle} deg | {speed} | {end} | {minutes} |" + " - |" * 7)
         continue
     m, fr = a["main_drop"], a["fragments"]
     share = m.get("lift_off_mass_fraction")
@@ -70,8 +80,10 @@ for angle, speed, out in runs:
     if t_c is not None:
         contact[(angle, speed)] = t_c
     spread = "-" if m.get("max_spread_ms") is None else f"{m['max_spread_ms']:.2f}, {m['max_spread_mm']:.2f}"
+    peel = None if m.get("max_spread_mm") is None else adhesion_over_impact(angle, speed, m["max_spread_mm"])
     lines.append(f"| {angle} deg | {speed} | {end} | {minutes} | {outcome} | {spread} | {'-' if t_c is None else f'{t_c:.2f}'} | "
                  f"{'-' if t_c is None else f'{t_c / T_CAP_MS:.2f}'} | {'-' if e is None else f'{e:.2f}'} | "
+                 f"{'-' if peel is None else f'{peel:.3f}'} | "
                  f"{100 * fr['max_mass_fraction']:.1f} % |")
     said.append(f"- {angle} deg, {speed} m/s: {impact_summary(a)}.")
     fig_runs.append((f"{angle} deg, {speed} m/s", a))
@@ -103,7 +115,10 @@ for angle, speed, out in runs:
             figs.append("rebound-t170-snapshots.png")
 
 text = ("The drop of `input/impact.toml` (D 79.2) with `wall.contact_angle` 100 (the impact case's run), 150 and 170 deg "
-        "(the calibrated wall attraction, docs/validation.md, the angles case), to 56 ms. A rebound: the main drop, with at "
+        "(the calibrated wall attraction, docs/validation.md, the angles case), to 56 ms. The adhesion work is "
+        "gamma (1 + cos theta) times the maximum spread, per unit depth, over the impact energy rho pi R^2 U^2 / 2 of "
+        "the real drop (water, 2.8 mm): what the recoil must give back just to leave the wall (the walls have no "
+        "contact-angle hysteresis, docs/validation.md, the hysteresis case, so the receding angle is the static one). A rebound: the main drop, with at "
         "least half the fluid, leaves the wall. The contact time runs from first contact to lift-off, to the snapshot "
         "interval (0.25 ms at 0.8 m/s); e is the main drop's upward centre-of-mass speed at lift-off over its downward "
         f"speed at the start; sqrt(rho R^3 / gamma) = {T_CAP_MS:.2f} ms for the 2.8 mm water drop.\n\n" + "\n".join(lines) +
