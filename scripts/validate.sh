@@ -26,21 +26,33 @@ root=out/validate
 mkdir -p "$root" docs/figures/validation
 
 # run NAME SCENE [--set k=v]...: one run into $root/NAME unless reused.
+# With REUSE=1 a run stopped by SIGTERM (run-status "4 ...", e.g. at the end of a
+# session: `kill -TERM` its mpirun) continues from its checkpoint.h5, bit for
+# bit, appending to its log; its wall-clock then adds the first part's (from
+# its start to the checkpoint).
 run() {
   local name=$1 scene=$2; shift 2
-  local out="$root/$name"
-  if [ "$reuse" = 1 ] && [ -f "$out/diagnostics.csv" ]; then return 0; fi
-  rm -rf "$out"
-  echo "validate: $name" >&2
+  local out="$root/$name" restart=() before=0
+  if [ "$reuse" = 1 ] && grep -q '^4 ' "$out/run-status" 2>/dev/null && [ -f "$out/checkpoint.h5" ]; then
+    restart=(--restart "$out/checkpoint.h5")
+    if [ -f "$out.started" ]; then before=$(( $(stat -c %Y "$out/checkpoint.h5") - $(cat "$out.started") )); fi
+    echo "validate: $name (continued from its checkpoint)" >&2
+  else
+    if [ "$reuse" = 1 ] && [ -f "$out/diagnostics.csv" ]; then return 0; fi
+    rm -rf "$out"
+    echo "validate: $name" >&2
+    date +%s > "$out.started"
+    : > "$out.log"
+  fi
   local started; started=$(date +%s.%N)
-  if ! RUST_LOG=info mpirun -n "$ranks" "$bin" "$scene" --output "$out" "$@" > "$out.log" 2>&1; then
+  if ! RUST_LOG=info mpirun -n "$ranks" "$bin" "$scene" --output "$out" "$@" ${restart[@]+"${restart[@]}"} >> "$out.log" 2>&1; then
     # A run that stops (exit 3) or is refused (exit 2) is a result too; the
     # analysis reads its log.
     grep -q '^error:' "$out.log" || { cat "$out.log" >&2; exit 1; }
   fi
   # Wall-clock of the whole job (start-up and relaxation included) and the
   # rank count, for the cost columns of docs/accuracy-cost.md.
-  echo "$(date +%s.%N) $started $ranks" | awk '{printf "{\"seconds\": %.2f, \"ranks\": %d}\n", $1 - $2, $3}' > "$out.cost.json"
+  echo "$(date +%s.%N) $started $ranks $before" | awk '{printf "{\"seconds\": %.2f, \"ranks\": %d}\n", $1 - $2 + $4, $3}' > "$out.cost.json"
 }
 
 case_formation() {

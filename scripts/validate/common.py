@@ -77,10 +77,14 @@ def run_cost(out):
     entries visited per second, the log's end line), plus the job's wall-clock
     and ranks (validate.sh)."""
     import re
-    text = open(f"{out}.log").read()
+    full = open(f"{out}.log").read()
+    fluid = re.search(r"\((\d+) fluid\)", full)
+    # A run stopped on SIGTERM and continued from its checkpoint (validate.sh) has both
+    # parts in its log: the last part tells how it ended.
+    parts = re.split(r"^error: stopped on SIGTERM.*$", full, flags=re.M)
+    text = parts[-1] if parts[-1].strip() else full
     done = re.search(r"done: (\d+) steps to t = ([0-9.eE+-]+) in ([0-9.]+) s", text)
     rates = re.search(r"s; ([0-9.eE+-]+) fluid particle-steps/s, ([0-9.eE+-]+) neighbour pairs/s", text)
-    fluid = re.search(r"\((\d+) fluid\)", text)
     err = next((l for l in text.splitlines() if l.startswith("error:")), None)
     cost = json.load(open(f"{out}.cost.json")) if os.path.exists(f"{out}.cost.json") else {}
     return dict(steps=int(done.group(1)) if done else None, end=float(done.group(2)) if done else None,
