@@ -12,7 +12,8 @@ use std::path::Path;
 pub struct Budget {
     pub rows: usize,
     /// Every column finite, but spread, apex and bottom (infinite when no
-    /// particle is attached: a gas).
+    /// particle is attached: a gas) and the thinnest film (NaN while the
+    /// liquid is off the wall; the other columns catch a state gone bad).
     pub finite: bool,
     pub max_density: f64,
     /// Fluid plus excluded particles the same in every row.
@@ -76,7 +77,7 @@ pub fn budget(dir: &Path, scene: &Scene) -> Result<Option<Budget>, String> {
         finite: d
             .iter()
             .filter(|(k, _)| {
-                !["spread_diameter", "apex_height", "bottom_height"]
+                !["spread_diameter", "apex_height", "bottom_height", "thinnest_film"]
                     .iter()
                     .any(|c| k.starts_with(c))
             })
