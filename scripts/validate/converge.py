@@ -51,8 +51,10 @@ def richardson(f, ratio=math.sqrt(2.0)):
     """(order p, extrapolated value, note) from three levels f[0..2] (coarse to fine,
     `ratio` apart in resolution); the extrapolation only when the sequence is monotone
     with 0.5 <= p <= 4, else None and why."""
+    if f[2] is None and f[0] is not None and f[1] is not None:
+        return None, None, "two levels only"
     if any(x is None for x in f):
-        return None, None, "an event is missing at some level"
+        return None, None, "the event is missing at some level"
     d1, d2 = f[1] - f[0], f[2] - f[1]
     if d2 == 0.0:
         return None, f[2], "the two finest levels agree"
@@ -78,6 +80,9 @@ for label, out in [(f"D {d}", o) for d, o in levels] + [("D 79.2, dt/2", half_dt
     end = ending(out, a)
     if a is None:
         detail.append(f"| {label} | {cost['fluid'] or '-'} | {end} | {minutes} | analysis refused: {err[-100:]} |" + " - |" * 6)
+        continue
+    if not end.startswith("ran to"):
+        detail.append(f"| {label} | {cost['fluid'] or '-'} | {end} | {minutes} |" + " - |" * 7)
         continue
     m, v = a["main_drop"], values(a)
     have[label] = dict(a=a, v=v, end=end, out=out, seconds=cost["seconds"])
