@@ -48,7 +48,7 @@ def against_converged(root):
     for key in COMPARED:
         q = c["quantities"][key]
         if q["shipped"] is not None and q["converged"] not in (None, 0):
-            parts.append(f"{q['label']} {100 * (q['shipped'] / q['converged'] - 1):+.0f} %")
+            parts.append(f"{q['label']} {100 * (q['shipped'] / q['converged'] - 1):+.1f} %")
         elif q["shipped"] is None and q["converged"] is None:
             continue
         else:
@@ -56,13 +56,16 @@ def against_converged(root):
                          f"{'none' if q['converged'] is None else 'one'} converged")
     basis = {q["basis"] for k, q in c["quantities"].items() if k in COMPARED} - {"none"}
     minutes = "" if c.get("finest_minutes") is None else f", {c['finest_minutes']:.0f} minutes on 2 cores"
-    return (f" Against the converged numbers ({' and '.join(sorted(basis))} of the resolution series, "
-            f"finest {c['finest']}: `input/impact-converged.toml`{minutes}), this scene's error: " + "; ".join(parts) + ".")
+    # input/impact-converged.toml is the D 158.4 level; until that run is in, the finest is a smaller one.
+    scene = ", `input/impact-converged.toml`" if c["finest"] == "D 158.4" else ""
+    return (f" Against the converged numbers ({' and '.join(sorted(basis))} of the resolution series "
+            f"of `scripts/validate.sh converge`, finest {c['finest']}{scene}{minutes}), this scene's error: "
+            + "; ".join(parts) + ".")
 
 
 def wrap(text):
     """Lines of at most 88 characters that never start with a unit ("24 %" stays whole)."""
-    return [line.replace("\0", " ") for line in textwrap.wrap(text.replace(" %", "\0%"), 88)]
+    return [line.replace("\0", " ") for line in textwrap.wrap(text.replace(" %", "\0%"), 88, break_on_hyphens=False)]
 
 
 def replace_block(path, text, prefix=""):
