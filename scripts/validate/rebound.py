@@ -52,6 +52,16 @@ def adhesion_over_impact(angle, speed, spread_mm):
     return work / (0.5 * RHO * math.pi * RADIUS ** 2 * speed ** 2)
 
 
+def off_the_wall(a):
+    """The share of the fluid in pieces that do not touch the wall in the last snapshot
+    (their lowest particle beyond the wall's interaction range, docs/analysis.md)."""
+    rng = (a["run"].get("wall") or {}).get("interaction_range")
+    last = a["snapshots"][-1] if a["snapshots"] else {}
+    if rng is None:
+        return 0.0
+    return sum(c["mass_fraction"] for c in last.get("clusters", []) if c["bottom"] >= rng)
+
+
 lines = ["| wall | speed (m/s) | how it ended | wall-clock (min) | outcome | max spread (ms, mm) | contact time (ms) | "
          "contact time / sqrt(rho R^3/gamma) | restitution e | adhesion work at max spread / impact energy | "
          "fluid outside the main drop (most) |",
@@ -71,12 +81,20 @@ for angle, speed, out in runs:
         lines.append(f"| {angle} deg | {speed} | {end} | {minutes} |" + " - |" * 7)
         continue
     m, fr = a["main_drop"], a["fragments"]
-    share = m.get("lift_off_mass_fraction")
-    rebounds = m.get("lift_off_ms") is not None and share is not None and share >= 0.5
-    outcome = (f"rebounds ({100 * share:.0f} % of the fluid)" if rebounds else
-               ("a piece lifts off" if m.get("lift_off_ms") is not None else "stays on the wall"))
-    e = restitution(a) if rebounds else None
-    t_c = m.get("lift_off_ms") if rebounds else None
+    share = m.get("lift_off_mass_fraction") or 0.0
+    e = restitution(a)
+    off = off_the_wall(a)
+    if m.get("lift_off_ms") is None:
+        outcome = "stays on the wall"
+    elif e is not None and e <= 0:
+        outcome = "detaches with its centre of mass moving down (a pinch-off at its foot, not a bounce)"
+    elif share >= 0.5:
+        outcome = f"rebounds ({100 * share:.0f} % of the fluid)"
+    else:
+        outcome = f"the film breaks; the main piece ({100 * share:.0f} % of the fluid) rebounds"
+    outcome += f"; {100 * off:.0f} % of the fluid off the wall at the end"
+    # The contact time of the main piece that bounces (e > 0), whole or not.
+    t_c = m.get("lift_off_ms") if e is not None and e > 0 else None
     if t_c is not None:
         contact[(angle, speed)] = t_c
     spread = "-" if m.get("max_spread_ms") is None else f"{m['max_spread_ms']:.2f}, {m['max_spread_mm']:.2f}"
@@ -88,7 +106,8 @@ for angle, speed, out in runs:
     said.append(f"- {angle} deg, {speed} m/s: {impact_summary(a)}.")
     fig_runs.append((f"{angle} deg, {speed} m/s", a))
     rows.append(dict(quantity=f"outcome on the {angle} deg wall at {speed} m/s", measured=outcome +
-                     ("" if e is None else f"; contact time {t_c:.2f} ms, e = {e:.2f}"), target="reported", verdict="reported"))
+                     ("" if t_c is None else f"; contact time {t_c:.2f} ms") + ("" if e is None else f"; e = {e:.2f}"),
+                     target="reported", verdict="reported"))
 
 speeds = [(u, contact[(170, u)]) for u in (0.3, 0.65, 0.8) if (170, u) in contact]
 if len(speeds) >= 2:
@@ -120,8 +139,8 @@ text = ("The drop of `input/impact.toml` (D 79.2) with `wall.contact_angle` 100 
         "the real drop (water, 2.8 mm): what the recoil must give back just to leave the wall (the walls have no "
         "contact-angle hysteresis, docs/validation.md, the hysteresis case, so the receding angle is the static one). A rebound: the main drop, with at "
         "least half the fluid, leaves the wall. The contact time runs from first contact to lift-off, to the snapshot "
-        "interval (0.25 ms at 0.8 m/s); e is the main drop's upward centre-of-mass speed at lift-off over its downward "
-        f"speed at the start; sqrt(rho R^3 / gamma) = {T_CAP_MS:.2f} ms for the 2.8 mm water drop.\n\n" + "\n".join(lines) +
+        "interval (0.25 ms at 0.8 m/s), for the main piece that bounces (e > 0), whole or not; e is the main drop's "
+        "upward centre-of-mass speed at lift-off over its downward speed at the start; sqrt(rho R^3 / gamma) = {T_CAP_MS:.2f} ms for the 2.8 mm water drop.\n\n" + "\n".join(lines) +
         "\n\nWhat each run did:\n\n" + "\n".join(said))
 write_results(root, "rebound", "Rebound on 100, 150 and 170 deg walls (beyond the paper)", rows, text, figs,
               summary=" ".join(s[2:] for s in said))
