@@ -126,12 +126,15 @@ if fig_runs:
     figures.fig_spread_apex_runs(fig_runs, figure_path("rebound-spread-apex.png"),
                                  title="Impact on 100, 150 and 170 deg walls (D 79.2)")
     figs.append("rebound-spread-apex.png")
+# The snapshots of every finished run but 100 deg (the impact case's figure): the
+# outcomes above are read off them too.
 for angle, speed, out in runs:
-    if (angle, speed) == (170, 0.8) and os.path.exists(f"{out}/scene.toml"):
+    if angle != 100 and os.path.exists(f"{out}/scene.toml") and ending(out).startswith("ran to"):
         a, _ = analysis_of(out, particles=True)
         if a is not None:
-            figures.fig_sequence(a, out, figure_path("rebound-t170-snapshots.png"))
-            figs.append("rebound-t170-snapshots.png")
+            name = f"rebound-t{angle}-u{speed}-snapshots.png"
+            figures.fig_sequence(a, out, figure_path(name))
+            figs.append(name)
 
 text = ("The drop of `input/impact.toml` (D 79.2) with `wall.contact_angle` 100 (the impact case's run), 150 and 170 deg "
         "(the calibrated wall attraction, docs/validation.md, the angles case), to 56 ms. The adhesion work is "
