@@ -140,10 +140,11 @@ text = ("The drop of `input/impact.toml` (D 79.2) with `wall.contact_angle` 100 
         "(the calibrated wall attraction, docs/validation.md, the angles case), to 56 ms. The adhesion work is "
         "gamma (1 + cos theta) times the maximum spread, per unit depth, over the impact energy rho pi R^2 U^2 / 2 of "
         "the real drop (water, 2.8 mm): what the recoil must give back just to leave the wall (the walls have no "
-        "contact-angle hysteresis, docs/validation.md, the hysteresis case, so the receding angle is the static one). A rebound: the main drop, with at "
-        "least half the fluid, leaves the wall. The contact time runs from first contact to lift-off, to the snapshot "
+        "contact-angle hysteresis, docs/validation.md, the hysteresis case, so the receding angle is the static one). Outcomes: the main drop "
+        "rebounds when it leaves the wall moving up (e > 0) holding at least half the fluid; the film breaks when the "
+        "main piece that leaves holds less; a drop that leaves with e <= 0 detaches rather than bounces. The contact time runs from first contact to lift-off, to the snapshot "
         "interval (0.25 ms at 0.8 m/s), for the main piece that bounces (e > 0), whole or not; e is the main drop's "
-        "upward centre-of-mass speed at lift-off over its downward speed at the start; sqrt(rho R^3 / gamma) = {T_CAP_MS:.2f} ms for the 2.8 mm water drop.\n\n" + "\n".join(lines) +
+        f"upward centre-of-mass speed at lift-off over its downward speed at the start; sqrt(rho R^3 / gamma) = {T_CAP_MS:.2f} ms for the 2.8 mm water drop.\n\n" + "\n".join(lines) +
         "\n\nWhat each run did:\n\n" + "\n".join(said))
 write_results(root, "rebound", "Rebound on 100, 150 and 170 deg walls (beyond the paper)", rows, text, figs,
               summary=" ".join(s[2:] for s in said))
