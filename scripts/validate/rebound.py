@@ -26,6 +26,7 @@ root = sys.argv[1]
 RHO, GAMMA, RADIUS = 998.0, 0.0727, 1.4e-3
 T_CAP_MS = 1e3 * math.sqrt(RHO * RADIUS ** 3 / GAMMA)
 SAME = 0.15  # "nearly independent of the speed": within +-15 % of the mean
+PAPER_SPREAD_MS, PAPER_APEX_MS = figures.PAPER_MAX_SPREAD_MS, figures.PAPER_APEX_MS
 runs = [(100, 0.8, f"{root}/impact/d79.2"), (150, 0.8, f"{root}/rebound/t150-u0.8"), (170, 0.8, f"{root}/rebound/t170-u0.8"),
         (170, 0.65, f"{root}/rebound/t170-u0.65"), (170, 0.3, f"{root}/rebound/t170-u0.3")]
 
@@ -66,7 +67,7 @@ lines = ["| wall | speed (m/s) | how it ended | wall-clock (min) | outcome | max
          "contact time / sqrt(rho R^3/gamma) | restitution e | adhesion work at max spread / impact energy | "
          "fluid outside the main drop (most) |",
          "|---|---|---|---|---|---|---|---|---|---|---|"]
-rows, said, fig_runs, contact = [], [], [], {}
+rows, said, fig_runs, contact, outcome_of = [], [], [], {}, {}
 for angle, speed, out in runs:
     if not os.path.exists(f"{out}.log"):
         continue
@@ -93,6 +94,7 @@ for angle, speed, out in runs:
     else:
         outcome = f"the film breaks; the main piece ({100 * share:.0f} % of the fluid) rebounds"
     outcome += f"; {100 * off:.0f} % of the fluid off the wall at the end"
+    outcome_of[(angle, speed)] = (m, e)
     # The contact time of the main piece that bounces (e > 0), whole or not.
     t_c = m.get("lift_off_ms") if e is not None and e > 0 else None
     if t_c is not None:
@@ -107,6 +109,22 @@ for angle, speed, out in runs:
     fig_runs.append((f"{angle} deg, {speed} m/s", a))
     rows.append(dict(quantity=f"outcome on the {angle} deg wall at {speed} m/s", measured=outcome +
                      ("" if t_c is None else f"; contact time {t_c:.2f} ms") + ("" if e is None else f"; e = {e:.2f}"),
+                     target="reported", verdict="reported"))
+
+# Which steps of the paper's sequence (0.8 m/s) each wall reproduces.
+steps_of = {}
+for angle, speed, out in runs:
+    if speed != 0.8 or (angle, speed) not in outcome_of:
+        continue
+    m, e = outcome_of[(angle, speed)]
+    share = m.get("lift_off_mass_fraction") or 0.0
+    steps = [("maximum spread at 8.4 ms +-15 %", m.get("max_spread_ms") is not None and abs(m["max_spread_ms"] / PAPER_SPREAD_MS - 1) <= 0.15),
+             ("the whole drop (95 % or more) bounces", m.get("lift_off_ms") is not None and e is not None and e > 0 and share >= 0.95),
+             ("apex at 29.4 ms +-15 %", m.get("apex_ms") is not None and abs(m["apex_ms"] / PAPER_APEX_MS - 1) <= 0.15),
+             ("a second contact within the run", m.get("second_contact_ms") is not None)]
+    steps_of[angle] = steps
+    rows.append(dict(quantity=f"the paper's sequence on the {angle} deg wall (0.8 m/s)",
+                     measured="; ".join(f"{name}: {'yes' if ok else 'no'}" for name, ok in steps),
                      target="reported", verdict="reported"))
 
 speeds = [(u, contact[(170, u)]) for u in (0.3, 0.65, 0.8) if (170, u) in contact]
