@@ -122,6 +122,18 @@ def analysis_of(out, **kw):
         return None, str(e)
 
 
+def finished_run(out, **kw):
+    """A run read for a results table: (analysis or None, run_cost, its wall-clock in
+    minutes as text, how it ended, and the text of its first value cell when it has no
+    values: the analysis refused it (a None) or it did not run to its end; else None)."""
+    a, err = analysis_of(out, **kw)
+    cost = run_cost(out)
+    minutes = "-" if cost["seconds"] is None else f"{cost['seconds'] / 60:.1f}"
+    end = ending(out, a)
+    blank = f"analysis refused: {err[-100:]}" if a is None else (None if end.startswith("ran to") else "-")
+    return a, cost, minutes, end, blank
+
+
 def ending(out, a=None):
     """How a run ended, from its log and analysis: 'ran to X ms', 'stopped: ...', or that
     the log has no end line (the run did not finish, or is still writing)."""

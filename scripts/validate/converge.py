@@ -16,7 +16,7 @@ import os
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from common import REPO, analysis_of, ending, figure_path, run_cost, replace_block, verdict, write_results  # noqa: E402
+from common import REPO, figure_path, finished_run, replace_block, verdict, write_results  # noqa: E402
 from droptools.analysis import impact_summary  # noqa: E402
 from droptools import figures  # noqa: E402
 
@@ -74,15 +74,9 @@ said = []
 for label, out in [(f"D {d}", o) for d, o in levels] + [("D 79.2, dt/2", half_dt)]:
     if not os.path.exists(f"{out}.log"):
         continue
-    a, err = analysis_of(out, particles=(out == levels[-1][1]))
-    cost = run_cost(out)
-    minutes = "-" if cost["seconds"] is None else f"{cost['seconds'] / 60:.1f}"
-    end = ending(out, a)
-    if a is None:
-        detail.append(f"| {label} | {cost['fluid'] or '-'} | {end} | {minutes} | analysis refused: {err[-100:]} |" + " - |" * 6)
-        continue
-    if not end.startswith("ran to"):
-        detail.append(f"| {label} | {cost['fluid'] or '-'} | {end} | {minutes} |" + " - |" * 7)
+    a, cost, minutes, end, blank = finished_run(out, particles=(out == levels[-1][1]))
+    if blank is not None:
+        detail.append(f"| {label} | {cost['fluid'] or '-'} | {end} | {minutes} | {blank} |" + " - |" * 6)
         continue
     m, v = a["main_drop"], values(a)
     have[label] = dict(a=a, v=v, end=end, out=out, seconds=cost["seconds"])

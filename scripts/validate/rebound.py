@@ -17,7 +17,7 @@ import os
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from common import analysis_of, ending, figure_path, run_cost, verdict, write_results  # noqa: E402
+from common import analysis_of, ending, figure_path, finished_run, verdict, write_results  # noqa: E402
 from droptools.analysis import impact_summary  # noqa: E402
 from droptools import figures  # noqa: E402
 
@@ -71,15 +71,9 @@ rows, said, fig_runs, contact, outcome_of = [], [], [], {}, {}
 for angle, speed, out in runs:
     if not os.path.exists(f"{out}.log"):
         continue
-    a, err = analysis_of(out)
-    cost = run_cost(out)
-    minutes = "-" if cost["seconds"] is None else f"{cost['seconds'] / 60:.1f}"
-    end = ending(out, a)
-    if a is None:
-        lines.append(f"| {angle} deg | {speed} | {end} | {minutes} | analysis refused: {err[-80:]} |" + " - |" * 6)
-        continue
-    if not end.startswith("ran to"):
-        lines.append(f"| {angle} deg | {speed} | {end} | {minutes} |" + " - |" * 7)
+    a, cost, minutes, end, blank = finished_run(out)
+    if blank is not None:
+        lines.append(f"| {angle} deg | {speed} | {end} | {minutes} | {blank} |" + " - |" * 6)
         continue
     m, fr = a["main_drop"], a["fragments"]
     share = m.get("lift_off_mass_fraction") or 0.0
