@@ -187,6 +187,19 @@ impl<const D: usize> Kernel<D> {
         }
     }
 
+    /// `dwdr_over_r_inside` of a block of distances (the shape matched
+    /// once per block, so the loop is vector code); the same bits per entry.
+    /// An entry outside the support gets the polynomial's value there, which
+    /// the caller masks.
+    #[inline]
+    pub fn dwdr_over_r_of_block<const N: usize>(&self, r: &[f64; N]) -> [f64; N] {
+        let one_minus = r.map(|r| 1.0 - r * self.inv_h);
+        match self.shape {
+            KernelShape::Lucy => one_minus.map(|o| self.grad_coeff * o * o),
+            KernelShape::Wendland => one_minus.map(|o| self.grad_coeff * o * o * o),
+        }
+    }
+
     /// `dwdr_over_r` for a pair already known to be inside the support.
     #[inline]
     pub fn dwdr_over_r_inside(&self, r: f64) -> f64 {

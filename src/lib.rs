@@ -20,3 +20,4 @@ pub mod run;
 pub mod scene;
 pub mod setup;
 pub mod signals;
+pub mod threads;

@@ -1,6 +1,8 @@
-//! Command line only: parse the arguments, start MPI, hand over to the driver.
+//! Command line only: parse the arguments, start MPI for a run (and only
+//! for a run: `--help`, `--version`, `check`, `verify` and `analyse` work on a
+//! login node without `mpirun`), hand over to the driver.
 //!
-//!   dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT]
+//!   dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT] [--threads N]
 //!   dropmpi check SCENE.toml [--set key.path=value]...
 //!   dropmpi verify FILE...      (snapshots and checkpoints: whole, checksums match)
 //!   dropmpi analyse OUT_DIR [--json] [--particles] [--rest-speed V]   (docs/analysis.md)
@@ -14,7 +16,7 @@ use dropmpi::scene;
 use std::io::Write;
 use std::path::PathBuf;
 
-const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT]\n       dropmpi check SCENE.toml [--set key.path=value]...\n       dropmpi verify SNAPSHOT_OR_CHECKPOINT.h5...\n       dropmpi analyse OUT_DIR [--json] [--particles] [--rest-speed V]";
+const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT] [--threads N]\n       dropmpi check SCENE.toml [--set key.path=value]...\n       dropmpi verify SNAPSHOT_OR_CHECKPOINT.h5...\n       dropmpi analyse OUT_DIR [--json] [--particles] [--rest-speed V]";
 
 struct Args {
     check: bool,
@@ -42,6 +44,14 @@ fn parse_args(raw: &[String]) -> Result<Args, String> {
             "--set" => args
                 .overrides
                 .push(rest.next().ok_or("--set needs key.path=value")?.clone()),
+            // Sugar for `--set decomposition.threads=N`: validated with the scene.
+            "--threads" => args.overrides.push(format!(
+                "decomposition.threads={}",
+                rest.next().ok_or("--threads needs a number")?
+            )),
+            s if s.starts_with("--threads=") => args
+                .overrides
+                .push(format!("decomposition.threads={}", &s["--threads=".len()..])),
             "--output" => args.output = Some(rest.next().ok_or("--output needs a directory")?.clone()),
             "--restart" => args.restart = Some(rest.next().ok_or("--restart needs a checkpoint file")?.clone()),
             s if s.starts_with("--restart=") => args.restart = Some(s["--restart=".len()..].to_string()),
@@ -77,24 +87,111 @@ fn init_logger(rank: i32) {
         .init();
 }
 
-fn real_main(domain: &Domain, raw: &[String]) -> i32 {
+/// The rank a launcher gave this process, read from its environment (MPICH
+/// and Intel MPI `PMI_RANK`, Open MPI `OMPI_COMM_WORLD_RANK`, Slurm
+/// `SLURM_PROCID`): the commands that need no MPI run without it, and under
+/// `mpirun -n N` only the first process prints.
+fn launcher_rank() -> i32 {
+    ["PMI_RANK", "OMPI_COMM_WORLD_RANK", "SLURM_PROCID"]
+        .iter()
+        .find_map(|v| std::env::var(v).ok()?.parse().ok())
+        .unwrap_or(0)
+}
+
+/// One line on stdout; a closed pipe (`| head`) is not an error of the command.
+fn say(line: &str) {
+    let _ = writeln!(std::io::stdout().lock(), "{line}");
+}
+
+/// The commands that need no MPI (`--help`, `--version`, `analyse`, `verify`,
+/// `check`), so that they work on a login node without `mpirun`; `None` for a run.
+fn command_without_mpi(raw: &[String]) -> Option<i32> {
+    let root = launcher_rank() == 0;
     if raw.iter().any(|a| a == "--help" || a == "-h") {
-        if domain.is_root() {
-            println!("{USAGE}");
+        if root {
+            say(USAGE);
         }
-        return 0;
+        return Some(0);
     }
     if raw.iter().any(|a| a == "--version") {
-        if domain.is_root() {
+        if root {
             use dropmpi::io::provenance::{COMMIT, VERSION};
-            println!("dropmpi {VERSION} (commit {COMMIT})");
+            say(&format!("dropmpi {VERSION} (commit {COMMIT})"));
         }
-        return 0;
+        return Some(0);
     }
     if raw.first().is_some_and(|a| a == "analyse") {
-        // The root analyses (reading only); the other ranks have nothing to do.
-        return if domain.is_root() { analyse(&raw[1..]) } else { 0 };
+        // Reading only: the first process analyses, the others have nothing to do.
+        return Some(if root { analyse(&raw[1..]) } else { 0 });
     }
+    let args = match parse_args(raw) {
+        Ok(a) => a,
+        Err(e) => {
+            if root {
+                eprintln!("error: {e}\n{USAGE}");
+            }
+            return Some(2);
+        }
+    };
+    let report = |message: String| {
+        if root {
+            eprintln!("error: {message}");
+        }
+    };
+    if !args.verify.is_empty() {
+        // One line per file, from the first process.
+        let mut bad = false;
+        for file in &args.verify {
+            match dropmpi::io::verify::verify_file(std::path::Path::new(file)) {
+                Ok(summary) => {
+                    if root {
+                        say(&format!("{file}: ok: {summary}"));
+                    }
+                }
+                Err(e) => {
+                    bad = true;
+                    report(e);
+                }
+            }
+        }
+        return Some(if bad { 2 } else { 0 });
+    }
+    if args.check {
+        let setup = match scene::load(&args.scene, &args.overrides) {
+            Ok(s) => s,
+            Err(e) => {
+                report(e.to_string());
+                return Some(2);
+            }
+        };
+        return Some(match dropmpi::setup::check_initial_state(&setup) {
+            Ok(summary) => {
+                if root {
+                    say(&format!("{}: ok: {summary}", args.scene));
+                }
+                0
+            }
+            Err(e) => {
+                report(e.in_file(&args.scene).to_string());
+                2
+            }
+        });
+    }
+    None
+}
+
+/// Whether the command line asks for a run, the one command that starts MPI
+/// (a command line that does not parse is reported without it).
+fn is_run(raw: &[String]) -> bool {
+    let flag = |f: &str| raw.iter().any(|a| a == f);
+    if flag("--help") || flag("-h") || flag("--version") || raw.first().is_some_and(|a| a == "analyse") {
+        return false;
+    }
+    parse_args(raw).is_ok_and(|a| !a.check && a.verify.is_empty())
+}
+
+/// A run: the scene on every rank of `domain`.
+fn run_main(domain: &Domain, raw: &[String]) -> i32 {
     let args = match parse_args(raw) {
         Ok(a) => a,
         Err(e) => {
@@ -109,24 +206,6 @@ fn real_main(domain: &Domain, raw: &[String]) -> i32 {
             eprintln!("error: {message}");
         }
     };
-    if !args.verify.is_empty() {
-        // Every rank checks (reading only), the root reports: one line per file.
-        let mut bad = false;
-        for file in &args.verify {
-            match dropmpi::io::verify::verify_file(std::path::Path::new(file)) {
-                Ok(summary) => {
-                    if domain.is_root() {
-                        println!("{file}: ok: {summary}");
-                    }
-                }
-                Err(e) => {
-                    bad = true;
-                    report(e);
-                }
-            }
-        }
-        return if bad { 2 } else { 0 };
-    }
     let setup = match scene::load(&args.scene, &args.overrides) {
         Ok(s) => s,
         Err(e) => {
@@ -134,20 +213,6 @@ fn real_main(domain: &Domain, raw: &[String]) -> i32 {
             return 2;
         }
     };
-    if args.check {
-        return match dropmpi::setup::check_initial_state(&setup) {
-            Ok(summary) => {
-                if domain.is_root() {
-                    println!("{}: ok: {summary}", args.scene);
-                }
-                0
-            }
-            Err(e) => {
-                report(e.in_file(&args.scene).to_string());
-                2
-            }
-        };
-    }
     let output = PathBuf::from(args.output.clone().unwrap_or_else(|| setup.scene.output.dir.clone()));
     let restart = args.restart.as_ref().map(PathBuf::from);
     let outcome = run::run_scene(&setup, domain, &output, restart.as_deref());
@@ -248,14 +313,21 @@ fn analyse(raw: &[String]) -> i32 {
 
 fn main() {
     let raw: Vec<String> = std::env::args().skip(1).collect();
+    if !is_run(&raw) {
+        init_logger(launcher_rank());
+        let code = command_without_mpi(&raw).unwrap_or(0);
+        std::process::exit(code);
+    }
     let code = {
-        let Some(universe) = mpi::initialize() else {
+        // Funneled: a rank's threads (`--threads`) compute, only the main
+        // thread calls MPI (src/threads.rs).
+        let Some((universe, _level)) = mpi::initialize_with_threading(mpi::Threading::Funneled) else {
             eprintln!("error: MPI could not be initialised");
             std::process::exit(1);
         };
         let domain = Domain::new(universe.world());
         init_logger(domain.rank);
-        real_main(&domain, &raw)
+        run_main(&domain, &raw)
         // The universe is dropped here: MPI_Finalize before exit.
     };
     std::process::exit(code);

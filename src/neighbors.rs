@@ -18,6 +18,7 @@
 //! the gap of s).
 
 use crate::particles::{Kind, Particles};
+use crate::threads::{map_blocks, RowBlocks};
 use nalgebra::SVector;
 
 /// Cells per largest cutoff: the stencil reaches this many cells each way.
@@ -127,11 +128,17 @@ pub fn cell_order<const D: usize>(particles: &Particles<D>, cutoffs: &Cutoffs, o
     keys.into_iter().map(|k| k.2).collect()
 }
 
-/// Build the lists for all owned fluid particles, searching owned + ghosts.
+/// Build the lists for all owned fluid particles, searching owned + ghosts,
+/// on `threads` threads (the same list for any count).
 ///
 /// `origin` is the global grid anchor (the domain's lower corner) so that every
 /// rank uses the same cells.
-pub fn build<const D: usize>(particles: &Particles<D>, cutoffs: &Cutoffs, origin: &SVector<f64, D>) -> NeighborList {
+pub fn build<const D: usize>(
+    particles: &Particles<D>,
+    cutoffs: &Cutoffs,
+    origin: &SVector<f64, D>,
+    threads: usize,
+) -> NeighborList {
     let n_all = particles.len();
     let n_owned = particles.n_owned;
     // Cells of half the largest cutoff with a 5^D stencil scan 31 % (2D) and
@@ -204,10 +211,25 @@ pub fn build<const D: usize>(particles: &Particles<D>, cutoffs: &Cutoffs, origin
         })
         .collect();
 
-    let h2 = cutoffs.short * cutoffs.short;
-    let long2 = cutoffs.long.map(|l| l * l);
-    let wall2 = cutoffs.wall.map(|w| w * w);
-
+    let radii = SquaredRadii {
+        short: cutoffs.short * cutoffs.short,
+        long: cutoffs.long.map(|l| l * l),
+        wall: cutoffs.wall.map(|w| w * w),
+    };
+    let grid = Grid {
+        particles,
+        cells: &cells,
+        order: &order,
+        runs: &runs,
+        stencil: &stencil,
+        radii,
+    };
+    // The occupied cells in blocks of about equal particle counts, one per
+    // thread; each block's rows are filled as one thread would fill them
+    // and the blocks are joined in cell order, so the list is the same
+    // array for every thread count.
+    let cell_blocks = RowBlocks::balanced(threads, runs.len(), |c| (runs[c].2 - runs[c].1) as u64);
+    let parts = map_blocks(&cell_blocks, |cells| grid.fill_rows(cells, &key_of, &range_of));
     let mut list = NeighborList {
         start: vec![0; n_owned],
         end: vec![0; n_owned],
@@ -216,63 +238,138 @@ pub fn build<const D: usize>(particles: &Particles<D>, cutoffs: &Cutoffs, origin
         wall_end: vec![0; n_owned],
         ..Default::default()
     };
-    let mut long_scratch: Vec<u32> = Vec::new();
-    let mut ranges: Vec<(usize, usize)> = Vec::with_capacity(stencil.len());
-    // Cell by cell: the stencil's ranges are looked up once per occupied cell.
-    for &(_, first, last) in &runs {
-        let ci = cells[order[first].2 as usize];
-        ranges.clear();
-        for off in &stencil {
-            let mut c = ci;
-            for d in 0..D {
-                c[d] += off[d];
-            }
-            ranges.push(range_of(key_of(&c)));
+    for part in parts {
+        let (fluid0, wall0) = (list.fluid.len() as u32, list.wall.len() as u32);
+        for row in &part.rows {
+            let i = row.i as usize;
+            list.start[i] = fluid0 + row.start;
+            list.short_end[i] = fluid0 + row.short_end;
+            list.end[i] = fluid0 + row.end;
+            list.wall_start[i] = wall0 + row.wall_start;
+            list.wall_end[i] = wall0 + row.wall_end;
         }
-        for &(_, _, i) in &order[first..last] {
-            let i = i as usize;
-            // Rows exist for owned fluid particles only; the rest stay empty.
-            if i >= n_owned || particles.kind[i] != Kind::Fluid {
-                continue;
-            }
-            let xi = particles.position[i];
-            list.start[i] = list.fluid.len() as u32;
-            list.wall_start[i] = list.wall.len() as u32;
-            long_scratch.clear();
-            for &(a, b) in &ranges {
-                for &(_, _, j) in &order[a..b] {
-                    let j = j as usize;
-                    if j == i {
-                        continue;
-                    }
-                    let r2 = (particles.position[j] - xi).norm_squared();
-                    match particles.kind[j] {
-                        Kind::Fluid => {
-                            if r2 < h2 {
-                                list.fluid.push(j as u32);
-                            } else if let Some(l2) = long2 {
-                                if r2 < l2 {
-                                    long_scratch.push(j as u32);
-                                }
-                            }
-                        }
-                        Kind::Wall => {
-                            if let Some(w2) = wall2 {
-                                if r2 < w2 {
-                                    list.wall.push(j as u32);
-                                }
-                            }
-                        }
-                        Kind::Excluded => {}
-                    }
-                }
-            }
-            list.short_end[i] = list.fluid.len() as u32;
-            list.fluid.extend_from_slice(&long_scratch);
-            list.end[i] = list.fluid.len() as u32;
-            list.wall_end[i] = list.wall.len() as u32;
-        }
+        list.fluid.extend_from_slice(&part.fluid);
+        list.wall.extend_from_slice(&part.wall);
     }
     list.pairs = (list.fluid.len() + list.wall.len()) as u64;
     list
+}
+
+/// The squared search radii of a build.
+#[derive(Clone, Copy)]
+struct SquaredRadii {
+    short: f64,
+    long: Option<f64>,
+    wall: Option<f64>,
+}
+
+/// One build's sorted particles and cells, shared read-only by its threads.
+struct Grid<'a, const D: usize> {
+    particles: &'a Particles<D>,
+    /// Cell coordinates of every particle (owned and ghosts).
+    cells: &'a [[i64; D]],
+    /// (cell key, global id, index), sorted: the canonical order.
+    order: &'a [(u64, u64, u32)],
+    /// Occupied cells as runs of `order`: (key, first, last + 1).
+    runs: &'a [(u64, usize, usize)],
+    stencil: &'a [[i64; D]],
+    radii: SquaredRadii,
+}
+
+/// Where row i lies in its block's arrays.
+struct RowSpan {
+    i: u32,
+    start: u32,
+    short_end: u32,
+    end: u32,
+    wall_start: u32,
+    wall_end: u32,
+}
+
+/// The rows of a block of cells, with offsets into its own arrays.
+#[derive(Default)]
+struct RowsOfCells {
+    rows: Vec<RowSpan>,
+    fluid: Vec<u32>,
+    wall: Vec<u32>,
+}
+
+impl<const D: usize> Grid<'_, D> {
+    /// The rows of the owned fluid particles in cells `cells` (indices into
+    /// `runs`), cell by cell: the stencil's ranges are looked up once per
+    /// occupied cell.
+    fn fill_rows(
+        &self,
+        cells: std::ops::Range<usize>,
+        key_of: &(impl Fn(&[i64; D]) -> u64 + Sync),
+        range_of: &(impl Fn(u64) -> (usize, usize) + Sync),
+    ) -> RowsOfCells {
+        let particles = self.particles;
+        let n_owned = particles.n_owned;
+        let radii = self.radii;
+        let mut out = RowsOfCells::default();
+        let mut long_scratch: Vec<u32> = Vec::new();
+        let mut ranges: Vec<(usize, usize)> = Vec::with_capacity(self.stencil.len());
+        for &(_, first, last) in &self.runs[cells] {
+            let ci = self.cells[self.order[first].2 as usize];
+            ranges.clear();
+            for off in self.stencil {
+                let mut c = ci;
+                for d in 0..D {
+                    c[d] += off[d];
+                }
+                ranges.push(range_of(key_of(&c)));
+            }
+            for &(_, _, i) in &self.order[first..last] {
+                let i = i as usize;
+                // Rows exist for owned fluid particles only; the rest stay empty.
+                if i >= n_owned || particles.kind[i] != Kind::Fluid {
+                    continue;
+                }
+                let xi = particles.position[i];
+                let start = out.fluid.len() as u32;
+                let wall_start = out.wall.len() as u32;
+                long_scratch.clear();
+                for &(a, b) in &ranges {
+                    for &(_, _, j) in &self.order[a..b] {
+                        let j = j as usize;
+                        if j == i {
+                            continue;
+                        }
+                        let r2 = (particles.position[j] - xi).norm_squared();
+                        match particles.kind[j] {
+                            Kind::Fluid => {
+                                if r2 < radii.short {
+                                    out.fluid.push(j as u32);
+                                } else if let Some(l2) = radii.long {
+                                    if r2 < l2 {
+                                        long_scratch.push(j as u32);
+                                    }
+                                }
+                            }
+                            Kind::Wall => {
+                                if let Some(w2) = radii.wall {
+                                    if r2 < w2 {
+                                        out.wall.push(j as u32);
+                                    }
+                                }
+                            }
+                            Kind::Excluded => {}
+                        }
+                    }
+                }
+                let short_end = out.fluid.len() as u32;
+                out.fluid.extend_from_slice(&long_scratch);
+                out.rows.push(RowSpan {
+                    i: i as u32,
+                    start,
+                    short_end,
+                    end: out.fluid.len() as u32,
+                    wall_start,
+                    wall_end: out.wall.len() as u32,
+                });
+            }
+        }
+        out
+    }
 }

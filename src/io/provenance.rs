@@ -23,7 +23,7 @@ pub struct Provenance {
     pub version: String,
     pub commit: String,
     pub ranks: u64,
-    /// Threads per rank: the solver has none yet.
+    /// Threads per rank (`decomposition.threads`).
     pub threads: u64,
     /// The program and its arguments.
     pub command: Vec<String>,
@@ -32,13 +32,13 @@ pub struct Provenance {
 }
 
 impl Provenance {
-    /// This process's provenance, for a run on `ranks` ranks.
-    pub fn now(ranks: u64) -> Provenance {
+    /// This process's provenance, for a run on `ranks` ranks of `threads` threads.
+    pub fn now(ranks: u64, threads: u64) -> Provenance {
         Provenance {
             version: VERSION.to_string(),
             commit: COMMIT.to_string(),
             ranks,
-            threads: 1,
+            threads,
             command: std::env::args_os().map(|a| a.to_string_lossy().into_owned()).collect(),
             date: rfc3339(SystemTime::now()),
             host: host_name(),
@@ -47,9 +47,10 @@ impl Provenance {
 }
 
 /// Write `dir/provenance.toml` (root rank only).
-pub fn write(dir: &Path, ranks: u64) -> Result<(), String> {
+pub fn write(dir: &Path, ranks: u64, threads: u64) -> Result<(), String> {
     let path = dir.join(FILE);
-    let body = toml::to_string(&Provenance::now(ranks)).map_err(|e| format!("cannot serialise the provenance: {e}"))?;
+    let body = toml::to_string(&Provenance::now(ranks, threads))
+        .map_err(|e| format!("cannot serialise the provenance: {e}"))?;
     let header = "# What made this output: written when the run started (rewritten by a restart).\n";
     std::fs::write(&path, format!("{header}{body}")).map_err(|e| format!("{}: {e}", path.display()))
 }
@@ -140,12 +141,12 @@ mod tests {
 
     #[test]
     fn provenance_has_every_key() {
-        let text = toml::to_string(&Provenance::now(3)).unwrap();
+        let text = toml::to_string(&Provenance::now(3, 2)).unwrap();
         let t: toml::Table = text.parse().unwrap();
         for key in ["version", "commit", "ranks", "threads", "command", "date", "host"] {
             assert!(t.contains_key(key), "{key} in {text}");
         }
         assert_eq!(t["ranks"].as_integer(), Some(3));
-        assert_eq!(t["threads"].as_integer(), Some(1));
+        assert_eq!(t["threads"].as_integer(), Some(2));
     }
 }

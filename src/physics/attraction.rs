@@ -7,6 +7,7 @@
 //!   du_i/dt += -a m_j v_ij . grad_i W_ij(H)
 
 use crate::kernel::Kernel;
+use crate::particles::Particles;
 use nalgebra::SVector;
 
 /// Scene section `[attraction]`.
@@ -38,7 +39,87 @@ impl Attraction {
         x_ij: &SVector<f64, D>,
         r: f64,
     ) -> SVector<f64, D> {
-        x_ij * (m_j * long.dwdr_over_r_inside(r))
+        x_ij * Self::gradient_factor(long, m_j, r)
+    }
+
+    /// The scalar of `gradient_term`, m_j dW/dr(H) / r, for r < H.
+    #[inline]
+    pub fn gradient_factor<const D: usize>(long: &Kernel<D>, m_j: f64, r: f64) -> f64 {
+        m_j * long.dwdr_over_r_inside(r)
+    }
+
+    /// The attraction's two sums over `list`, the fluid row of particle i
+    /// (its pairs within H + skin), added to `grad_sum` and `work_sum` in
+    /// list order: the same bits as adding `gradient_term` and `work_term`
+    /// pair by pair and skipping the pairs at r >= H.
+    ///
+    /// Why it is written in blocks of `LANES` pairs: the pair terms of a
+    /// block are computed without a branch (a pair in the skin gets a zero
+    /// factor), which the compiler turns into vector code (the square roots
+    /// four or two at a time) and which spares the branch mispredictions of
+    /// the pairs in the skin (a fifth of the row in 3D). The sums then
+    /// take the terms one by one in list order. A zero term changes no sum:
+    /// both start at +0 and a sum of floats that starts at +0 is never -0,
+    /// so adding +0 or -0 leaves its bits unchanged.
+    #[inline]
+    pub fn add_row<const D: usize, const ENERGY: bool>(
+        long: &Kernel<D>,
+        list: &[u32],
+        p: &Particles<D>,
+        i: usize,
+        grad_sum: &mut SVector<f64, D>,
+        work_sum: &mut f64,
+    ) {
+        const LANES: usize = 4;
+        let long2 = long.h * long.h;
+        let (xi, vi) = (p.position[i], p.velocity[i]);
+        let blocks = list.chunks_exact(LANES);
+        let rest = blocks.remainder();
+        for block in blocks {
+            // Component by component, so that each line is one vector operation.
+            let mut x_ij = [[0.0f64; LANES]; D];
+            let mut mass = [0.0f64; LANES];
+            for (k, &j) in block.iter().enumerate() {
+                let xj = &p.position[j as usize];
+                for d in 0..D {
+                    x_ij[d][k] = xi[d] - xj[d];
+                }
+                mass[k] = p.mass[j as usize];
+            }
+            // r^2 summed over the axes in order, as `norm_squared` does.
+            let mut r2 = [0.0f64; LANES];
+            for axis in &x_ij {
+                for k in 0..LANES {
+                    r2[k] += axis[k] * axis[k];
+                }
+            }
+            let r = r2.map(f64::sqrt);
+            let dwdr_over_r = long.dwdr_over_r_of_block(&r);
+            let mut factor = [0.0f64; LANES];
+            for k in 0..LANES {
+                factor[k] = if r2[k] < long2 { mass[k] * dwdr_over_r[k] } else { 0.0 };
+            }
+            for k in 0..LANES {
+                let term = SVector::<f64, D>::from_fn(|d, _| x_ij[d][k] * factor[k]);
+                *grad_sum += term;
+                if ENERGY {
+                    *work_sum += Self::work_term(&(vi - p.velocity[block[k] as usize]), &term);
+                }
+            }
+        }
+        for &j in rest {
+            let j = j as usize;
+            let x_ij = xi - p.position[j];
+            let r2 = x_ij.norm_squared();
+            if r2 >= long2 {
+                continue;
+            }
+            let term = Self::gradient_term(long, p.mass[j], &x_ij, r2.sqrt());
+            *grad_sum += term;
+            if ENERGY {
+                *work_sum += Self::work_term(&(vi - p.velocity[j]), &term);
+            }
+        }
     }
 
     /// The same pair's term of the second sum (energy mode only):

@@ -26,6 +26,7 @@ use crate::kernel::Kernel;
 use crate::neighbors::{Cutoffs, NeighborList};
 use crate::particles::{Field, Kind, Particles};
 use crate::scene::schema::{CaloricDensityChoice, Scene, WallShape};
+use crate::threads::{map_rows, RowBlocks};
 use anti_clumping::AntiClumping;
 use artificial_viscosity::ArtificialViscosity;
 use attraction::Attraction;
@@ -209,65 +210,85 @@ impl<const D: usize> Physics<D> {
     /// temperature and the pressure (tensor) divided by rho^2.
     ///
     /// In isothermal mode T = T0 and u is derived from it; in energy mode
-    /// T = (u + a rho*) / c_v from the evolved u.
-    pub fn density_pass(&self, p: &mut Particles<D>, nl: &NeighborList) {
-        let need_long = self.needs_long_density();
-        let h2 = self.short.h * self.short.h;
-        for i in 0..p.n_owned {
-            if p.kind[i] != Kind::Fluid {
-                continue;
-            }
-            let xi = p.position[i];
-            let vi = p.velocity[i];
-            let mut rho = p.mass[i] * self.short.w0();
-            // The velocity gradient (viscosity only) shares the loop; it is
-            // divided by rho_i once rho_i is known.
-            let mut grad_v = SMatrix::<f64, D, D>::zeros();
-            let with_gradient = self.viscosity.is_some();
-            for &j in nl.short(i) {
-                let j = j as usize;
-                let x_ij = xi - p.position[j];
-                let r2 = x_ij.norm_squared();
-                if r2 < h2 {
-                    let r = r2.sqrt();
-                    rho += p.mass[j] * self.short.w_inside(r);
-                    if with_gradient {
-                        let grad_w = x_ij * self.short.dwdr_over_r_inside(r);
-                        grad_v += Viscosity::gradient_pair(p.mass[j], &(p.velocity[j] - vi), &grad_w);
-                    }
-                }
-            }
-            p.density[i] = rho;
-            if need_long {
-                let long = self.long.expect("long kernel exists when rho* = rhoL");
-                let long2 = long.h * long.h;
-                let mut rho_long = p.mass[i] * long.w0();
-                for &j in nl.all(i) {
-                    let j = j as usize;
-                    let r2 = (xi - p.position[j]).norm_squared();
-                    if r2 < long2 {
-                        rho_long += p.mass[j] * long.w_inside(r2.sqrt());
-                    }
-                }
+    /// T = (u + a rho*) / c_v from the evolved u. Rows run on the threads of
+    /// `blocks` (`crate::threads`); each row is one thread's, in list order.
+    pub fn density_pass(&self, p: &mut Particles<D>, nl: &NeighborList, blocks: &RowBlocks) {
+        let rows = map_rows(blocks, |i| {
+            (p.kind[i] == Kind::Fluid).then(|| self.density_row(p, nl, i))
+        });
+        for (i, row) in rows.into_iter().enumerate() {
+            let Some(row) = row else { continue };
+            p.density[i] = row.density;
+            if let Some(rho_long) = row.density_long {
                 p.density_long[i] = rho_long;
             }
-            let rho_star = self.caloric_density_of(p, i);
-            let temperature = match self.thermostat {
-                Some(t) => {
-                    p.internal_energy[i] = self.internal_energy_at(t.temperature, rho_star);
-                    t.temperature
-                }
-                None => (p.internal_energy[i] + self.eos.a * rho_star) / self.heat_capacity,
-            };
-            p.temperature[i] = temperature;
-            let p_s = self.eos.repulsive_pressure(rho, temperature);
-            p.pressure[i] = p_s;
-            let inv_rho2 = 1.0 / (rho * rho);
-            p.pressure_over_rho2[i] = p_s * inv_rho2;
-            if let Some(visc) = &self.viscosity {
-                grad_v /= rho;
-                p.stress_over_rho2[i] = visc.pressure_tensor(p_s, &grad_v) * inv_rho2;
+            p.internal_energy[i] = row.internal_energy;
+            p.temperature[i] = row.temperature;
+            p.pressure[i] = row.pressure;
+            p.pressure_over_rho2[i] = row.pressure_over_rho2;
+            if let Some(stress) = row.stress_over_rho2 {
+                p.stress_over_rho2[i] = stress;
             }
+        }
+    }
+
+    /// Pass 1 for owned fluid particle i: reads positions, velocities and
+    /// masses of its neighbours and its own u.
+    fn density_row(&self, p: &Particles<D>, nl: &NeighborList, i: usize) -> DensityRow<D> {
+        let h2 = self.short.h * self.short.h;
+        let xi = p.position[i];
+        let vi = p.velocity[i];
+        let mut rho = p.mass[i] * self.short.w0();
+        // The velocity gradient (viscosity only) shares the loop; it is
+        // divided by rho_i once rho_i is known.
+        let mut grad_v = SMatrix::<f64, D, D>::zeros();
+        let with_gradient = self.viscosity.is_some();
+        for_each_within(p, xi, nl.short(i), h2, |j, x_ij, r2| {
+            let r = r2.sqrt();
+            rho += p.mass[j] * self.short.w_inside(r);
+            if with_gradient {
+                let grad_w = x_ij * self.short.dwdr_over_r_inside(r);
+                grad_v += Viscosity::gradient_pair(p.mass[j], &(p.velocity[j] - vi), &grad_w);
+            }
+        });
+        let density_long = self.needs_long_density().then(|| {
+            let long = self.long.expect("long kernel exists when rho* = rhoL");
+            let long2 = long.h * long.h;
+            let mut rho_long = p.mass[i] * long.w0();
+            for &j in nl.all(i) {
+                let j = j as usize;
+                let r2 = (xi - p.position[j]).norm_squared();
+                if r2 < long2 {
+                    rho_long += p.mass[j] * long.w_inside(r2.sqrt());
+                }
+            }
+            rho_long
+        });
+        let rho_star = match self.caloric_density {
+            CaloricDensity::Short => rho,
+            CaloricDensity::Long => density_long.expect("rho* = rhoL computes rhoL"),
+        };
+        let (temperature, internal_energy) = match self.thermostat {
+            Some(t) => (t.temperature, self.internal_energy_at(t.temperature, rho_star)),
+            None => (
+                (p.internal_energy[i] + self.eos.a * rho_star) / self.heat_capacity,
+                p.internal_energy[i],
+            ),
+        };
+        let pressure = self.eos.repulsive_pressure(rho, temperature);
+        let inv_rho2 = 1.0 / (rho * rho);
+        let stress_over_rho2 = self.viscosity.as_ref().map(|visc| {
+            grad_v /= rho;
+            visc.pressure_tensor(pressure, &grad_v) * inv_rho2
+        });
+        DensityRow {
+            density: rho,
+            density_long,
+            internal_energy,
+            temperature,
+            pressure,
+            pressure_over_rho2: pressure * inv_rho2,
+            stress_over_rho2,
         }
     }
 
@@ -313,27 +334,35 @@ impl<const D: usize> Physics<D> {
     /// owned particle into `shift` (zero for wall and excluded particles and
     /// at the free surface), from the state of the last force evaluation.
     /// It writes nothing into the particles; `Simulation::step` applies it.
-    pub fn shifting_pass(&self, p: &Particles<D>, nl: &NeighborList, shift: &mut Vec<SVector<f64, D>>) {
+    pub fn shifting_pass(
+        &self,
+        p: &Particles<D>,
+        nl: &NeighborList,
+        blocks: &RowBlocks,
+        shift: &mut Vec<SVector<f64, D>>,
+    ) {
         shift.clear();
-        shift.resize(p.n_owned, SVector::zeros());
-        let Some(shifting) = &self.shifting else { return };
+        let Some(shifting) = &self.shifting else {
+            shift.resize(p.n_owned, SVector::zeros());
+            return;
+        };
         let h = self.short.h;
-        for (i, dr) in shift.iter_mut().enumerate() {
+        *shift = map_rows(blocks, |i| {
             if p.kind[i] != Kind::Fluid {
-                continue;
+                return SVector::zeros();
             }
             let (c, grad_c) = self.concentration(p, nl, i);
-            *dr = shifting.shift(h, c, &grad_c);
-        }
+            shifting.shift(h, c, &grad_c)
+        });
     }
 
     /// Pass 2 (only with conduction): the heat flux Q_i / rho_i^2.
-    pub fn heat_flux_pass(&self, p: &mut Particles<D>, nl: &NeighborList) {
+    pub fn heat_flux_pass(&self, p: &mut Particles<D>, nl: &NeighborList, blocks: &RowBlocks) {
         let Some(cond) = &self.conduction else { return };
         let h2 = self.short.h * self.short.h;
-        for i in 0..p.n_owned {
+        let rows = map_rows(blocks, |i| {
             if p.kind[i] != Kind::Fluid {
-                continue;
+                return None;
             }
             let xi = p.position[i];
             let mut q = SVector::<f64, D>::zeros();
@@ -355,7 +384,12 @@ impl<const D: usize> Physics<D> {
                 );
             }
             let rho = p.density[i];
-            p.heat_flux_over_rho2[i] = q * (-cond.kappa / (rho * rho));
+            Some(q * (-cond.kappa / (rho * rho)))
+        });
+        for (i, q) in rows.into_iter().enumerate() {
+            if let Some(q) = q {
+                p.heat_flux_over_rho2[i] = q;
+            }
         }
     }
 
@@ -366,122 +400,141 @@ impl<const D: usize> Physics<D> {
     /// viscous stress, beta viscosity, conduction, anti-clumping and the
     /// attraction); the attraction alone then visits the long part.
     /// `clock` keys the pair noise (unused without it).
-    pub fn force_pass(&self, p: &mut Particles<D>, nl: &NeighborList, clock: NoiseClock) {
-        // Two monomorphised loops: isothermal runs skip every du/dt term.
-        if self.energy_mode() {
-            self.force_loop::<true>(p, nl, clock);
+    pub fn force_pass(&self, p: &mut Particles<D>, nl: &NeighborList, blocks: &RowBlocks, clock: NoiseClock) {
+        // Two monomorphised rows: isothermal runs skip every du/dt term.
+        let rows = if self.energy_mode() {
+            map_rows(blocks, |i| self.force_row::<true>(p, nl, i, clock))
         } else {
-            self.force_loop::<false>(p, nl, clock);
+            map_rows(blocks, |i| self.force_row::<false>(p, nl, i, clock))
+        };
+        for (i, (acc, du)) in rows.into_iter().enumerate() {
+            p.acceleration[i] = acc;
+            p.energy_rate[i] = du;
         }
     }
 
-    fn force_loop<const ENERGY: bool>(&self, p: &mut Particles<D>, nl: &NeighborList, clock: NoiseClock) {
+    /// Pass 3 for owned particle i: (acceleration, du/dt); zero for a wall
+    /// or excluded particle.
+    fn force_row<const ENERGY: bool>(
+        &self,
+        p: &Particles<D>,
+        nl: &NeighborList,
+        i: usize,
+        clock: NoiseClock,
+    ) -> (SVector<f64, D>, f64) {
+        if p.kind[i] != Kind::Fluid {
+            return (SVector::zeros(), 0.0);
+        }
         let h = self.short.h;
         let h2 = h * h;
         let noise = self.pair_noise.map(|n| (n, n.random_scale(clock)));
         let attraction = match (&self.attraction, &self.long) {
-            (Some(a), Some(long)) => Some((a, long, long.h * long.h)),
+            (Some(a), Some(long)) => Some((a, long)),
             _ => None,
         };
-        for i in 0..p.n_owned {
-            if p.kind[i] != Kind::Fluid {
-                p.acceleration[i] = SVector::zeros();
-                p.energy_rate[i] = 0.0;
-                continue;
-            }
-            let xi = p.position[i];
-            let vi = p.velocity[i];
-            let mut acc = SVector::<f64, D>::zeros();
-            let mut du = 0.0;
-            // The attraction's sums: sum m_j grad W(H) and sum m_j v_ij . grad W(H),
-            // scaled by 2a and -a once at the end (attraction.rs).
-            let mut attract = SVector::<f64, D>::zeros();
-            let mut attract_work = 0.0;
-            // Core forces are per unit mass of i.
-            let inv_mass_i = 1.0 / p.mass[i];
-            for &j in nl.short(i) {
-                let j = j as usize;
-                let x_ij = xi - p.position[j];
-                let r2 = x_ij.norm_squared();
-                let m_j = p.mass[j];
-                let v_ij = vi - p.velocity[j];
-                let r = r2.sqrt();
-                if r2 < h2 {
-                    let grad_w = x_ij * self.short.dwdr_over_r_inside(r);
-                    let pi_ij = match &self.artificial_viscosity {
-                        Some(av) => av.pair(h, &v_ij, &x_ij, r2, p.density[i], p.density[j]),
-                        None => 0.0,
-                    };
-                    let (a_pair, du_pair) = if self.viscosity.is_some() {
-                        pressure::tensor_pair(&p.stress_over_rho2[i], &p.stress_over_rho2[j], pi_ij, &v_ij, &grad_w)
-                    } else {
-                        pressure::isotropic_pair(
-                            p.pressure_over_rho2[i],
-                            p.pressure_over_rho2[j],
-                            pi_ij,
-                            &v_ij,
-                            &grad_w,
-                        )
-                    };
-                    acc += a_pair * m_j;
-                    if ENERGY {
-                        du += du_pair * m_j;
-                        if self.conduction.is_some() {
-                            du += m_j
-                                * Conduction::heating_pair(
-                                    &p.heat_flux_over_rho2[i],
-                                    &p.heat_flux_over_rho2[j],
-                                    &grad_w,
-                                );
-                        }
-                    }
-                    if let Some(ac) = &self.anti_clumping {
-                        acc += ac.core.force(&x_ij, r2) * inv_mass_i;
-                    }
-                    if let Some((noise, scale)) = &noise {
-                        let xi = noise.pair_random(clock.step, p.id[i], p.id[j]);
-                        acc += noise.pair_force(h, *scale, xi, &x_ij, &v_ij, r) * inv_mass_i;
-                    }
-                }
-                if let Some((_, long, long2)) = attraction {
-                    if r2 < long2 {
-                        let grad_w = Attraction::gradient_term(long, m_j, &x_ij, r);
-                        attract += grad_w;
-                        if ENERGY {
-                            attract_work += Attraction::work_term(&v_ij, &grad_w);
-                        }
-                    }
+        let xi = p.position[i];
+        let vi = p.velocity[i];
+        let mut acc = SVector::<f64, D>::zeros();
+        let mut du = 0.0;
+        // The attraction's sums: sum m_j grad W(H) and sum m_j v_ij . grad W(H),
+        // scaled by 2a and -a once at the end (attraction.rs).
+        let mut attract = SVector::<f64, D>::zeros();
+        let mut attract_work = 0.0;
+        // Core forces are per unit mass of i.
+        let inv_mass_i = 1.0 / p.mass[i];
+        for_each_within(p, xi, nl.short(i), h2, |j, x_ij, r2| {
+            let m_j = p.mass[j];
+            let v_ij = vi - p.velocity[j];
+            let r = r2.sqrt();
+            let grad_w = x_ij * self.short.dwdr_over_r_inside(r);
+            let pi_ij = match &self.artificial_viscosity {
+                Some(av) => av.pair(h, &v_ij, &x_ij, r2, p.density[i], p.density[j]),
+                None => 0.0,
+            };
+            let (a_pair, du_pair) = if self.viscosity.is_some() {
+                pressure::tensor_pair(&p.stress_over_rho2[i], &p.stress_over_rho2[j], pi_ij, &v_ij, &grad_w)
+            } else {
+                pressure::isotropic_pair(p.pressure_over_rho2[i], p.pressure_over_rho2[j], pi_ij, &v_ij, &grad_w)
+            };
+            acc += a_pair * m_j;
+            if ENERGY {
+                du += du_pair * m_j;
+                if self.conduction.is_some() {
+                    du += m_j * Conduction::heating_pair(&p.heat_flux_over_rho2[i], &p.heat_flux_over_rho2[j], &grad_w);
                 }
             }
-            // Long range: the attraction over the rest of the row.
-            if let Some((attr, long, long2)) = attraction {
-                for &j in nl.long_only(i) {
-                    let j = j as usize;
-                    let x_ij = xi - p.position[j];
-                    let r2 = x_ij.norm_squared();
-                    if r2 >= long2 {
-                        continue;
-                    }
-                    let grad_w = Attraction::gradient_term(long, p.mass[j], &x_ij, r2.sqrt());
-                    attract += grad_w;
-                    if ENERGY {
-                        attract_work += Attraction::work_term(&(vi - p.velocity[j]), &grad_w);
-                    }
-                }
-                let (a_sum, du_sum) = attr.sums(&attract, attract_work);
-                acc += a_sum;
-                if ENERGY {
-                    du += du_sum;
-                }
+            if let Some(ac) = &self.anti_clumping {
+                acc += ac.core.force(&x_ij, r2) * inv_mass_i;
             }
-            if let Some(wall) = &self.wall {
-                wall_accelerate(wall, p, nl, i, inv_mass_i, &mut acc);
+            if let Some((noise, scale)) = &noise {
+                let xi = noise.pair_random(clock.step, p.id[i], p.id[j]);
+                acc += noise.pair_force(h, *scale, xi, &x_ij, &v_ij, r) * inv_mass_i;
             }
-            if let Some(g) = &self.gravity {
-                g.accelerate(&mut acc);
+        });
+        // The attraction over the whole row, short part first (every pair
+        // within H, which all of the short part is unless the skin is wide).
+        if let Some((attr, long)) = attraction {
+            Attraction::add_row::<D, ENERGY>(long, nl.all(i), p, i, &mut attract, &mut attract_work);
+            let (a_sum, du_sum) = attr.sums(&attract, attract_work);
+            acc += a_sum;
+            if ENERGY {
+                du += du_sum;
             }
-            p.acceleration[i] = acc;
-            p.energy_rate[i] = du;
+        }
+        if let Some(wall) = &self.wall {
+            wall_accelerate(wall, p, nl, i, inv_mass_i, &mut acc);
+        }
+        if let Some(g) = &self.gravity {
+            g.accelerate(&mut acc);
+        }
+        (acc, du)
+    }
+}
+
+/// What pass 1 computes for one owned fluid particle.
+struct DensityRow<const D: usize> {
+    density: f64,
+    /// rhoL, when rho* = rhoL needs it.
+    density_long: Option<f64>,
+    internal_energy: f64,
+    temperature: f64,
+    pressure: f64,
+    pressure_over_rho2: f64,
+    /// The pressure tensor over rho^2, with viscosity.
+    stress_over_rho2: Option<SMatrix<f64, D, D>>,
+}
+
+/// `each(j, x_ij, r^2)` for the entries j of `list` with r^2 = |x_i - x_j|^2
+/// < `radius2`, in list order: the pairs of a row's short part that are
+/// inside h, without the pairs in the skin.
+///
+/// Why in two sweeps: a third of the short part in 3D (a fifth in 2D) lies
+/// in the skin, at random places in the row, so a branch on r^2 < h^2 in
+/// the pair loop is mispredicted for many pairs. The first sweep keeps the
+/// indices inside without a branch (a store and a conditional count), the
+/// second runs the pair terms on those only, in the same order: the same
+/// terms and sums as testing each pair.
+#[inline]
+fn for_each_within<const D: usize>(
+    p: &Particles<D>,
+    xi: SVector<f64, D>,
+    list: &[u32],
+    radius2: f64,
+    mut each: impl FnMut(usize, SVector<f64, D>, f64),
+) {
+    const BLOCK: usize = 64;
+    let mut inside = [0u32; BLOCK];
+    for block in list.chunks(BLOCK) {
+        let mut n = 0;
+        for &j in block {
+            let r2 = (xi - p.position[j as usize]).norm_squared();
+            inside[n] = j;
+            n += usize::from(r2 < radius2);
+        }
+        for &j in &inside[..n] {
+            let j = j as usize;
+            let x_ij = xi - p.position[j];
+            each(j, x_ij, x_ij.norm_squared());
         }
     }
 }

@@ -214,7 +214,7 @@ fn write_scene_record(scene: &Scene, output_dir: &Path, ranks: u64) -> Result<()
             std::fs::write(&path, format!("{header}{resolved}")).map_err(|e| format!("{}: {e}", path.display()))
         })
         // What made this output (a restart rewrites it): src/io/provenance.rs.
-        .and_then(|()| provenance::write(output_dir, ranks))
+        .and_then(|()| provenance::write(output_dir, ranks, scene.decomposition.threads as u64))
 }
 
 /// One row of diagnostics.csv as (column, value) pairs: the header is the

@@ -17,6 +17,7 @@ use crate::physics::Physics;
 use crate::scene::schema::{Escape, Scene, TimeStepMode};
 use crate::scene::wall::WallFootprint;
 use crate::setup::bounds::Bounds;
+use crate::threads::RowBlocks;
 use nalgebra::SVector;
 use std::time::Instant;
 
@@ -88,6 +89,8 @@ pub struct Layout {
     pub axis: usize,
     pub skin: f64,
     pub rebalance_every: u64,
+    /// Threads per rank for the neighbour build and the passes.
+    pub threads: usize,
 }
 
 impl Layout {
@@ -97,6 +100,7 @@ impl Layout {
             axis: d.split_axis.index(),
             skin: d.skin,
             rebalance_every: d.rebalance_every,
+            threads: d.threads,
         }
     }
 
@@ -106,6 +110,7 @@ impl Layout {
             axis: 0,
             skin: 0.0,
             rebalance_every: 0,
+            threads: 1,
         }
     }
 }
@@ -125,6 +130,8 @@ pub struct Simulation<'d, const D: usize> {
     pub particles: Particles<D>,
     pub domain: &'d Domain,
     pub neighbors: NeighborList,
+    /// The rows of `neighbors` in one block per thread (`crate::threads`).
+    row_blocks: RowBlocks,
     /// Anchor of the global cell grid: the box's lower corner at the start.
     origin: SVector<f64, D>,
     pub limits: Limits<D>,
@@ -209,6 +216,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             particles,
             domain,
             neighbors: NeighborList::default(),
+            row_blocks: RowBlocks::single(0),
             origin: bounds.min,
             limits,
             time_control,
@@ -460,18 +468,25 @@ impl<'d, const D: usize> Simulation<'d, D> {
         }
         let t0 = Instant::now();
         if rebuild {
-            self.neighbors = neighbors::build(&self.particles, &cutoffs, &self.origin);
+            self.neighbors = neighbors::build(&self.particles, &cutoffs, &self.origin, self.layout.threads);
+            // The passes' rows in blocks of about equal neighbour counts.
+            let nl = &self.neighbors;
+            self.row_blocks = RowBlocks::balanced(self.layout.threads, self.particles.n_owned, |i| {
+                (nl.end[i] - nl.start[i] + nl.wall_end[i] - nl.wall_start[i]) as u64
+            });
             self.built_at = self.particles.position[..self.particles.n_owned].to_vec();
             self.rebuilds += 1;
         }
         self.pairs_visited += self.neighbors.pairs;
         let t1 = Instant::now();
-        self.physics.density_pass(&mut self.particles, &self.neighbors);
+        self.physics
+            .density_pass(&mut self.particles, &self.neighbors, &self.row_blocks);
         let t2 = Instant::now();
         self.decomposition
             .exchange_declared(self.domain, &mut self.particles, &self.fields_after_density);
         let t3 = Instant::now();
-        self.physics.heat_flux_pass(&mut self.particles, &self.neighbors);
+        self.physics
+            .heat_flux_pass(&mut self.particles, &self.neighbors, &self.row_blocks);
         let t4 = Instant::now();
         self.decomposition
             .exchange_declared(self.domain, &mut self.particles, &self.fields_after_heat_flux);
@@ -481,7 +496,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             dt: self.dt,
         };
         self.physics
-            .force_pass(&mut self.particles, &self.neighbors, noise_clock);
+            .force_pass(&mut self.particles, &self.neighbors, &self.row_blocks, noise_clock);
         let t6 = Instant::now();
         let secs = |a: Instant, b: Instant| (b - a).as_secs_f64();
         self.timers.communication += secs(clock, t0) + secs(t2, t3) + secs(t4, t5);
@@ -505,7 +520,8 @@ impl<'d, const D: usize> Simulation<'d, D> {
     /// the ghosts unshifted and differ from the serial run's.
     fn shift_particles(&mut self) {
         let mut shift = std::mem::take(&mut self.shift);
-        self.physics.shifting_pass(&self.particles, &self.neighbors, &mut shift);
+        self.physics
+            .shifting_pass(&self.particles, &self.neighbors, &self.row_blocks, &mut shift);
         let p = &mut self.particles;
         for (i, dr) in shift.iter().enumerate() {
             if p.kind[i] == Kind::Fluid {

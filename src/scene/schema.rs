@@ -254,6 +254,9 @@ fn default_rebalance_every() -> u64 {
 fn default_skin() -> f64 {
     0.4
 }
+fn default_threads() -> usize {
+    1
+}
 
 /// How the particles are shared among ranks and how often lists are rebuilt.
 /// None of it changes the results (the determinism contract), only the speed.
@@ -271,6 +274,11 @@ pub struct Decomposition {
     /// rebuilt when a particle has moved skin/2 (0: rebuilt every step).
     #[serde(default = "default_skin")]
     pub skin: f64,
+    /// Threads per rank for the neighbour build and the passes (default 1,
+    /// one rank per core; `dropmpi --threads N` sets it). Every thread count
+    /// gives the same bits.
+    #[serde(default = "default_threads")]
+    pub threads: usize,
 }
 
 /// `[checkpoint]`: when to write `checkpoint.h5` in the output directory
@@ -296,6 +304,7 @@ impl Default for Decomposition {
             split_axis: default_split_axis(),
             rebalance_every: default_rebalance_every(),
             skin: default_skin(),
+            threads: default_threads(),
         }
     }
 }

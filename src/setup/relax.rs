@@ -161,8 +161,12 @@ pub fn relaxation_key(scene: &Scene, drop: &Drop, relax: &Relax, rho_liquid: f64
             key.insert(section.into(), v.clone());
         }
     }
-    if let Some(v) = table.get("decomposition") {
-        key.insert("decomposition".into(), v.clone());
+    if let Some(toml::Value::Table(v)) = table.get("decomposition") {
+        // Not the thread count: a relaxed drop made on any number of threads
+        // has the same bits (docs/parallel.md), so it serves them all.
+        let mut layout = v.clone();
+        layout.remove("threads");
+        key.insert("decomposition".into(), layout.into());
     }
     let mut lattice = toml::Table::new();
     lattice.insert("shape".into(), format!("{:?}", drop.shape).into());

@@ -211,3 +211,52 @@ fn version_names_the_commit() {
     let commit = &line[prefix.len()..line.len() - 1];
     assert!(support::commit_ok(commit), "{line}");
 }
+
+/// `--help`, `--version`, `check`, `verify` and `analyse` work where MPI
+/// cannot start (a login node): a PMI environment pointing at no process
+/// manager makes MPI_Init fail, as the run below shows, and the other
+/// commands never call it.
+#[test]
+fn commands_other_than_a_run_need_no_mpi() {
+    let dir = scratch("no_mpi");
+    let scene = dir.join("scene.toml");
+    let out = dir.join("out");
+    std::fs::write(&scene, scene_text(&out, DROP)).unwrap();
+    let no_mpi = |args: &[&str]| {
+        std::process::Command::new(support::BIN)
+            .args(args)
+            .env("RUST_LOG", "warn")
+            .env("PMI_FD", "77")
+            .env("PMI_RANK", "0")
+            .env("PMI_SIZE", "1")
+            .output()
+            .unwrap()
+    };
+    let scene_arg = scene.to_str().unwrap();
+    let out_arg = out.to_str().unwrap();
+    // A normal run first, for files to verify and analyse.
+    let made = run(&[scene_arg, "--output", out_arg]);
+    assert_eq!(made.status.code(), Some(0), "{}", String::from_utf8_lossy(&made.stderr));
+    let snapshot = out.join("snapshots").join("snap_00000000.h5");
+    let snapshot_arg = snapshot.to_str().unwrap();
+    for args in [
+        vec!["--help"],
+        vec!["--version"],
+        vec!["check", scene_arg],
+        vec!["verify", snapshot_arg],
+        vec!["analyse", out_arg],
+    ] {
+        let result = no_mpi(&args);
+        assert_eq!(
+            result.status.code(),
+            Some(0),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&result.stderr)
+        );
+        assert!(!result.stdout.is_empty(), "{args:?} printed nothing");
+    }
+    // The control: a run in the same environment needs MPI and cannot start.
+    let second = dir.join("out2");
+    let result = no_mpi(&[scene_arg, "--output", second.to_str().unwrap()]);
+    assert_ne!(result.status.code(), Some(0), "a run started without MPI");
+}

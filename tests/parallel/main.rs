@@ -140,23 +140,21 @@ fn pair_noise_is_identical_on_1_to_3_ranks() {
     assert!(change > 1e-3, "the noise changed the velocities by only {change:.3e}");
 }
 
+/// The small 3D impact of the cases below: a D 10 drop on a 20 x 20 wall for t = 1.
+const SMALL_3D_IMPACT: &[&str] = &[
+    "drop.0.diameter=10.0",
+    "relax.steps=50",
+    "wall.x=[-10.0,10.0]",
+    "wall.z=[-10.0,10.0]",
+    "run.end_time=1.0",
+    "output.snapshot_every=20",
+    "decomposition.rebalance_every=20",
+];
+
 /// A small 3D impact: slabs across x with a 3D wall.
 #[test]
 fn small_3d_impact_is_identical_on_1_to_4_ranks() {
-    check_contract(
-        "impact3d",
-        "impact3d.toml",
-        &[
-            "drop.0.diameter=10.0",
-            "relax.steps=50",
-            "wall.x=[-10.0,10.0]",
-            "wall.z=[-10.0,10.0]",
-            "run.end_time=1.0",
-            "output.snapshot_every=20",
-            "decomposition.rebalance_every=20",
-        ],
-        &[2, 3, 4],
-    );
+    check_contract("impact3d", "impact3d.toml", SMALL_3D_IMPACT, &[2, 3, 4]);
 }
 
 /// Faces that move often while a fast drop crosses every slab: the results
@@ -221,5 +219,51 @@ fn a_failure_on_one_rank_stops_all_with_the_serial_message() {
         let line = error_line(&run_expecting(ranks, &scene("formation.toml"), &sets, &out, &[], 3));
         assert_eq!(line, expected, "{ranks} ranks");
         assert_identical(&serial, &out, &format!("failure, 1 vs {ranks} ranks"));
+    }
+}
+
+/// Threads inside a rank (src/threads.rs) keep the contract: `--threads` 2
+/// and 3, on 1 and 2 ranks, write the bits of 1 thread on 1 rank (all four
+/// on the 2D impact, 1 x 3 and 2 x 2 on the others). The 2D
+/// impact covers the wall, viscosity and the isothermal force rows;
+/// coalescence covers energy mode and conduction (pass 2); the small 3D
+/// impact the 3D rows.
+#[test]
+fn threads_1_2_3_on_1_and_2_ranks_are_identical() {
+    let cases: [(&str, &str, &[&str]); 3] = [
+        (
+            "impact2d",
+            "impact.toml",
+            &["units.end=\"0.15 ms\"", "relax.steps=300", "output.snapshot_every=50"],
+        ),
+        (
+            "coalescence",
+            "coalescence.toml",
+            &["run.steps=200", "relax.steps=100", "output.snapshot_every=50"],
+        ),
+        ("impact3d", "impact3d.toml", SMALL_3D_IMPACT),
+    ];
+    for (name, scene_file, sets) in cases {
+        let dir = scratch(&format!("threads-{name}"));
+        let serial = dir.join("n1-t1");
+        run_expecting(1, &scene(scene_file), sets, &serial, &[], 0);
+        // Every combination on the 2D impact; two on the others (suite time).
+        let variants: &[(usize, usize)] = if name == "impact2d" {
+            &[(1, 2), (1, 3), (2, 2), (2, 3)]
+        } else {
+            &[(1, 3), (2, 2)]
+        };
+        for &(ranks, threads) in variants {
+            let out = dir.join(format!("n{ranks}-t{threads}"));
+            let t = threads.to_string();
+            run_expecting(ranks, &scene(scene_file), sets, &out, &["--threads", &t], 0);
+            assert_identical(
+                &serial,
+                &out,
+                &format!("{name}, 1 rank x 1 thread vs {ranks} x {threads}"),
+            );
+            let provenance = std::fs::read_to_string(out.join("provenance.toml")).unwrap();
+            assert!(provenance.contains(&format!("threads = {threads}")), "{provenance}");
+        }
     }
 }

@@ -138,7 +138,7 @@ fn handful() -> Particles<2> {
 
 fn measured(p: &Particles<2>, wall_top: Option<f64>) -> Diagnostics {
     let physics = physics();
-    let nl = build(p, &physics.cutoffs(), &V::new(-10.0, -10.0));
+    let nl = build(p, &physics.cutoffs(), &V::new(-10.0, -10.0), 1);
     measure(&Domain::serial(), p, &physics, &nl, wall_top)
 }
 

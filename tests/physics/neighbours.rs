@@ -142,7 +142,7 @@ fn neighbour_case<const D: usize>(seed: u64, n_fluid: usize, n_wall: usize, lo: 
     let mix = rng.permutation(p.len());
     let p = permuted(&p, &mix);
     let origin = SVector::<f64, D>::repeat(lo + 0.37);
-    let nl = build(&p, &cut, &origin);
+    let nl = build(&p, &cut, &origin, 1);
     let (ns, nlong, nw) = check_against_brute_force(&p, &cut, &nl);
     println!("{D}D {n_fluid}+{n_wall} particles, cutoffs {cut:?}: {ns} short, {nlong} long, {nw} wall entries match brute force");
     assert!(ns > 0 && nw > 0, "the case must exercise short and wall neighbours");
@@ -154,7 +154,7 @@ fn neighbour_case<const D: usize>(seed: u64, n_fluid: usize, n_wall: usize, lo: 
     // Canonical order: permute storage (ids travel with the particles), rebuild.
     let perm = rng.permutation(p.len());
     let q = permuted(&p, &perm);
-    let nq = build(&q, &cut, &origin);
+    let nq = build(&q, &cut, &origin, 1);
     check_against_brute_force(&q, &cut, &nq);
     let a = id_rows(&p, &nl);
     let b = id_rows(&q, &nq);

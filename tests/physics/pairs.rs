@@ -115,3 +115,61 @@ fn pair_terms_antisymmetric_bit_for_bit() {
     pair_antisymmetry::<2>(11);
     pair_antisymmetry::<3>(12);
 }
+
+/// `Attraction::add_row`, the block loop the force pass runs, against the
+/// pair-by-pair sum it replaced (`gradient_term`, `work_term`, pairs at
+/// r >= H skipped): the same bits, for rows of every length mod the block
+/// size, with pairs in the skin, both kernel shapes and both modes.
+fn attraction_row_matches_the_pair_loop<const D: usize>(seed: u64) {
+    use dropmpi::kernel::KernelShape;
+    use dropmpi::particles::{Kind, Particles};
+    let mut rng = Lcg::new(seed);
+    for shape in [KernelShape::Lucy, KernelShape::Wendland] {
+        let long = Kernel::<D>::new(shape, 5.0);
+        for len in 0..40 {
+            let mut p = Particles::<D>::default();
+            let xi = rng.vector::<D>(-3.0, 3.0);
+            p.push(0, Kind::Fluid, 0, 1.0, xi, rng.vector::<D>(-1.0, 1.0), 0.0);
+            for id in 1..=len {
+                // Within H + skin (5.4): about a fifth in the skin in 3D.
+                let x = xi + rng.in_ball::<D>(5.4);
+                p.push(
+                    id,
+                    Kind::Fluid,
+                    0,
+                    rng.range(0.5, 1.5),
+                    x,
+                    rng.vector::<D>(-1.0, 1.0),
+                    0.0,
+                );
+            }
+            let list: Vec<u32> = (1..=len as u32).collect();
+            let (mut grad_ref, mut work_ref) = (SVector::<f64, D>::zeros(), 0.0);
+            for &j in &list {
+                let j = j as usize;
+                let x_ij = xi - p.position[j];
+                let r2 = x_ij.norm_squared();
+                if r2 >= long.h * long.h {
+                    continue;
+                }
+                let g = Attraction::gradient_term(&long, p.mass[j], &x_ij, r2.sqrt());
+                grad_ref += g;
+                work_ref += Attraction::work_term(&(p.velocity[0] - p.velocity[j]), &g);
+            }
+            let (mut grad, mut work) = (SVector::<f64, D>::zeros(), 0.0);
+            Attraction::add_row::<D, true>(&long, &list, &p, 0, &mut grad, &mut work);
+            assert_eq!(bits(&grad), bits(&grad_ref), "{shape:?}, row of {len}");
+            assert_eq!(work.to_bits(), work_ref.to_bits(), "{shape:?}, row of {len}");
+            let (mut grad_iso, mut untouched) = (SVector::<f64, D>::zeros(), 0.0);
+            Attraction::add_row::<D, false>(&long, &list, &p, 0, &mut grad_iso, &mut untouched);
+            assert_eq!(bits(&grad_iso), bits(&grad_ref), "{shape:?}, row of {len}, isothermal");
+            assert_eq!(untouched, 0.0);
+        }
+    }
+}
+
+#[test]
+fn attraction_row_is_the_pair_loop_bit_for_bit() {
+    attraction_row_matches_the_pair_loop::<2>(11);
+    attraction_row_matches_the_pair_loop::<3>(12);
+}

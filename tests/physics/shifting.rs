@@ -10,6 +10,7 @@ use dropmpi::domain::Domain;
 use dropmpi::particles::{Kind, Particles};
 use dropmpi::physics::shifting::Shifting;
 use dropmpi::physics::Physics;
+use dropmpi::threads::RowBlocks;
 use nalgebra::SVector;
 
 use crate::support::{solver, Lcg};
@@ -74,7 +75,8 @@ fn a_uniform_lattice_interior_is_not_shifted() {
     let sim = solver::simulation(physics, lattice(n, s), &domain, lo, hi, 0.01);
     let p = &sim.particles;
     let mut shift = Vec::new();
-    sim.physics.shifting_pass(p, &sim.neighbors, &mut shift);
+    sim.physics
+        .shifting_pass(p, &sim.neighbors, &RowBlocks::single(p.n_owned), &mut shift);
     assert_eq!(shift.len(), p.n_owned);
     let edge = (n - 1) as f64 * s;
     let (mut interior, mut grad_max, mut dr_max, mut c_err) = (0usize, 0.0f64, 0.0f64, 0.0f64);
@@ -167,7 +169,9 @@ fn one_shifted_step_of_a_perturbed_drop() {
     // The shifts of the state after the step, as the step computed them:
     // the unshifted run's state is the shifted run's before its shift.
     let mut shift = Vec::new();
-    shifted.physics.shifting_pass(a, &plain.neighbors, &mut shift);
+    shifted
+        .physics
+        .shifting_pass(a, &plain.neighbors, &RowBlocks::single(a.n_owned), &mut shift);
     assert_eq!(shift.len(), n);
     let h = shifted.physics.short.h;
     let limit = shifting.max_fraction * h;

@@ -40,6 +40,10 @@ pub(super) fn checkpoint(checkpoint: &CheckpointSection) -> Result<(), SceneErro
 }
 
 /// `[decomposition]` of a `d`-dimensional scene with smoothing length `h`.
+/// The most threads a rank may start: far above any node's cores, a guard
+/// against a typo, not a tuning limit.
+pub const MAX_THREADS: usize = 1024;
+
 pub(super) fn decomposition(dec: &Decomposition, d: usize, h: f64) -> Result<(), SceneError> {
     if dec.split_axis.index() >= d {
         return Err(err(
@@ -57,6 +61,13 @@ pub(super) fn decomposition(dec: &Decomposition, d: usize, h: f64) -> Result<(),
             "decomposition.skin",
             format!("{} is outside [0, material.h = {}]", dec.skin, h),
             "a skin between 0 (rebuild every step) and h; about 0.1-0.2 h is fastest",
+        ));
+    }
+    if !(1..=MAX_THREADS).contains(&dec.threads) {
+        return Err(err(
+            "decomposition.threads",
+            format!("{} threads per rank", dec.threads),
+            &format!("an integer from 1 to {MAX_THREADS} (threads per rank; --threads N sets it)"),
         ));
     }
     Ok(())
