@@ -6,10 +6,18 @@
 # table quotes medians, and the speed-up is the ratio of the medians of the
 # same run of this script (the machine is shared and noisy).
 #
+# Rank lists name ranks, or ranks x threads ("1x2": one rank of two threads).
+# With BASE=REV (a commit), that commit is built in a scratch worktree and
+# the cases of BASE_CASES (default 3d-50k 2d-40k) also run with it, each
+# repeat of the two binaries back to back, for the per-core speed-up of this
+# tree over REV measured in one run. The 3d-1m case is a few steps of a 1M-
+# particle 3D ball: start-up time (launch to first step) and peak RSS per rank.
+#
 #   scripts/bench.sh                 print the table
 #   scripts/bench.sh --write         also write it into docs/performance.md
 #   REPEATS=5 scripts/bench.sh       more repeats
 #   CASES="2d-40k" scripts/bench.sh  a subset (names as in the table)
+#   BASE=6ee5efe~1 scripts/bench.sh  also the per-core speed-up over that commit
 set -euo pipefail
 cd "$(dirname "$0")/.."
 write=0
@@ -20,20 +28,37 @@ command -v mpirun >/dev/null || scripts/setup.sh
 cargo build --release --locked --quiet
 bin=target/release/dropmpi
 work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+base_tree=""
+cleanup() {
+  rm -rf "$work"
+  if [[ -n "$base_tree" ]]; then git worktree remove --force "$base_tree" >/dev/null 2>&1 || true; fi
+}
+trap cleanup EXIT
+base_bin=""
+base_rev=""
+if [[ -n "${BASE:-}" ]]; then
+  base_rev=$(git rev-parse --short "$BASE")
+  base_tree="$work/base-tree"
+  git worktree add --detach --quiet "$base_tree" "$base_rev"
+  echo "building the baseline $base_rev" >&2
+  (cd "$base_tree" && CARGO_TARGET_DIR="${BASE_TARGET_DIR:-$PWD/../base-target}" cargo build --release --locked --quiet)
+  base_bin="${BASE_TARGET_DIR:-$work/base-target}/release/dropmpi"
+fi
+base_cases="${BASE_CASES:-3d-50k 2d-40k}"
 
 # name scene steps ranks overrides...
 all_cases=(
   "2d-10k input/bench/drop2d.toml 200 1,2 drop.0.diameter=90.3"
-  "2d-40k input/bench/drop2d.toml 100 1,2 drop.0.diameter=180.5"
+  "2d-40k input/bench/drop2d.toml 100 1,2,1x2 drop.0.diameter=180.5"
   "2d-160k input/bench/drop2d.toml 50 1,2 drop.0.diameter=361.0"
-  "3d-50k input/bench/drop3d.toml 20 1,2 drop.0.diameter=37.9"
+  "3d-50k input/bench/drop3d.toml 20 1,2,1x2 drop.0.diameter=37.9"
+  "3d-1m input/bench/drop3d.toml 2 1,2 drop.0.diameter=103.0"
   "2d-40k-skin0 input/bench/drop2d.toml 100 1 drop.0.diameter=180.5 decomposition.skin=0.0"
   "2d-40k-skin0.2 input/bench/drop2d.toml 100 1 drop.0.diameter=180.5 decomposition.skin=0.2"
   "2d-40k-skin0.8 input/bench/drop2d.toml 100 1 drop.0.diameter=180.5 decomposition.skin=0.8"
   "2d-40k-pair input/bench/drop2d.toml 100 pair drop.0.diameter=180.5"
 )
-selected="${CASES:-2d-10k 2d-40k 2d-160k 3d-50k 2d-40k-skin0 2d-40k-skin0.2 2d-40k-skin0.8 2d-40k-pair}"
+selected="${CASES:-2d-10k 2d-40k 2d-160k 3d-50k 3d-1m 2d-40k-skin0 2d-40k-skin0.2 2d-40k-skin0.8 2d-40k-pair}"
 
 logs="$work/logs.txt"
 : > "$logs"
@@ -50,38 +75,62 @@ for case in "${all_cases[@]}"; do
         # against one alone is what sharing the machine costs, MPI or not,
         # so 2 x (alone / together) is the ceiling of a 2-rank speed-up.
         echo "running $name: two 1-rank runs at once, repeat $k" >&2
-        RUST_LOG=info "$bin" "$scene" "${sets[@]}" --output "$out-a" > "$out-a.log" 2>&1 &
-        RUST_LOG=info "$bin" "$scene" "${sets[@]}" --output "$out-b" > "$out-b.log" 2>&1
+        started=$(date +%s.%N)
+        RUST_LOG=info /usr/bin/time -o "$out-a.rss" -f "%M" "$bin" "$scene" "${sets[@]}" --output "$out-a" > "$out-a.log" 2>&1 &
+        RUST_LOG=info /usr/bin/time -o "$out-b.rss" -f "%M" "$bin" "$scene" "${sets[@]}" --output "$out-b" > "$out-b.log" 2>&1
         wait
+        finished=$(date +%s.%N)
         for part in a b; do
           echo "== $name 0 $k" >> "$logs"
           grep -E "particles \(|done:|time per part|rebuilt" "$out-$part.log" >> "$logs"
+          echo "launch-to-end $(awk -v a="$started" -v b="$finished" "BEGIN { print b - a }") s" >> "$logs"
+          echo "peak-rss-kb $(cat "$out-$part.rss")" >> "$logs"
         done
         rm -rf "$out-a" "$out-b"
         continue
       fi
-      echo "running $name on $ranks rank(s), repeat $k" >&2
-      if ! RUST_LOG=info mpirun -n "$ranks" "$bin" "$scene" "${sets[@]}" --output "$out" > "$out.log" 2>&1; then
-        echo "bench: $name on $ranks rank(s) failed; its log:" >&2
-        cat "$out.log" >&2
-        exit 1
+      # "RxT": R ranks of T threads each.
+      threads=1
+      if [[ "$ranks" == *x* ]]; then threads=${ranks#*x}; ranks=${ranks%x*}; fi
+      binaries=("$bin")
+      if [[ -n "$base_bin" && " $base_cases " == *" $name "* && "$ranks" == 1 && "$threads" == 1 ]]; then
+        binaries+=("$base_bin")
       fi
-      echo "== $name $ranks $k" >> "$logs"
-      grep -E "particles \(|done:|time per part|rebuilt" "$out.log" >> "$logs"
+      for b in "${binaries[@]}"; do
+        tag="$ranks"
+        [[ "$threads" != 1 ]] && tag="${ranks}x$threads"
+        [[ "$b" == "$base_bin" ]] && tag="base"
+        echo "running $name on $ranks rank(s) x $threads thread(s)$([[ $tag == base ]] && echo " with $base_rev"), repeat $k" >&2
+        rm -rf "$out" "$out.rss"
+        started=$(date +%s.%N)
+        # Peak RSS per rank: GNU time around each rank, one line each.
+        if ! RUST_LOG=info mpirun -n "$ranks" /usr/bin/time -a -o "$out.rss" -f "%M" \
+            "$b" "$scene" "${sets[@]}" --threads "$threads" --output "$out" > "$out.log" 2>&1; then
+          echo "bench: $name on $ranks rank(s) failed; its log:" >&2
+          cat "$out.log" >&2
+          exit 1
+        fi
+        finished=$(date +%s.%N)
+        echo "== $name $tag $k" >> "$logs"
+        grep -E "particles \(|done:|time per part|rebuilt" "$out.log" >> "$logs"
+        echo "launch-to-end $(awk -v a="$started" -v b="$finished" "BEGIN { print b - a }") s" >> "$logs"
+        echo "peak-rss-kb $(sort -n "$out.rss" | tail -1)" >> "$logs"
+        rm -rf "$out" "$out.rss"
+      done
       rm -rf "$out"
     done
   done
 done
 
-python3 - "$logs" "$write" "$repeats" <<'PY'
+python3 - "$logs" "$write" "$repeats" "$base_rev" <<'PY'
 import re, statistics, sys, datetime, subprocess
-logs, write, repeats = sys.argv[1], sys.argv[2] == "1", sys.argv[3]
+logs, write, repeats, base_rev = sys.argv[1], sys.argv[2] == "1", sys.argv[3], sys.argv[4]
 runs = {}
 key = None
 for line in open(logs):
-    m = re.match(r"== (\S+) (\d) (\d+)", line)
+    m = re.match(r"== (\S+) (\S+) (\d+)", line)
     if m:
-        key = (m.group(1), int(m.group(2)))
+        key = (m.group(1), m.group(2))
         runs.setdefault(key, []).append({})
         continue
     rec = runs[key][-1]
@@ -98,6 +147,26 @@ for line in open(logs):
     m = re.search(r"time per part \(rank 0\): (.*)", line)
     if m:
         rec["parts"] = dict((name.strip(), float(v)) for name, v in re.findall(r"([^;]+?) ([\d.]+)%", m.group(1)))
+    m = re.match(r"launch-to-end ([\d.]+) s", line)
+    if m:
+        rec["launch"] = float(m.group(1))
+    m = re.match(r"peak-rss-kb (\d+)", line)
+    if m:
+        rec["rss"] = int(m.group(1))
+
+# The log's part names (src/run/progress.rs; parts with no time are left
+# out of the line). A renamed part must stop the bench, not read as 0 %.
+KNOWN = {"communication", "neighbour search", "pass 1 (densities)", "pass 2 (heat flux)", "pass 3 (forces)",
+         "output (snapshots, diagnostics, checkpoints)", "integration and the rest"}
+REQUIRED = {"pass 1 (densities)", "pass 3 (forces)", "integration and the rest"}
+for key, recs in runs.items():
+    for rec in recs:
+        for field in ("n", "steps", "rate", "rebuilds", "parts", "launch", "rss"):
+            if field not in rec:
+                sys.exit(f"bench: {key}: no '{field}' in its log; has src/run/progress.rs changed its wording?")
+        unknown = set(rec["parts"]) - KNOWN
+        if unknown or not REQUIRED <= set(rec["parts"]):
+            sys.exit(f"bench: {key}: time-per-part names {sorted(rec['parts'])} are not those of src/run/progress.rs")
 
 def med(key, field):
     return statistics.median(r[field] for r in runs[key])
@@ -110,32 +179,56 @@ def rest(key):
     return statistics.median(r["parts"].get("output (snapshots, diagnostics, checkpoints)", 0.0)
                              + r["parts"].get("integration and the rest", 0.0) for r in runs[key])
 
+def startup(key):
+    # Launch to the end of the run, less the stepping loop: MPI start,
+    # the initial state, the first neighbour build and force evaluation.
+    return statistics.median(r["launch"] - r["wall"] for r in runs[key])
+
 names = []
 for (name, _) in runs:
     if name not in names:
         names.append(name)
-rows = []
-header = ("| case | particles | ranks | ms/step | particle-steps/s | pairs/s | comm % | search % | pass 1 % | pass 3 % | rest % | rebuilds | busy max/mean | 2-rank speed-up |\n"
+ORDER = ["0", "1", "2", "1x2", "base"]
+rows, memory = [], []
+header = ("| case | particles | ranks x threads | ms/step | particle-steps/s | pairs/s | comm % | search % | pass 1 % | pass 3 % | rest % | rebuilds | busy max/mean | speed-up |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for name in names:
-    for ranks in (0, 1, 2):
-        k = (name, ranks)
+    for tag in ORDER:
+        k = (name, tag)
         if k not in runs:
             continue
         steps = runs[k][0]["steps"]
         ms = 1000 * med(k, "wall") / steps
+        one = (name, "1")
         speedup = ""
-        if ranks == 2 and (name, 1) in runs:
-            speedup = f"{med((name, 1), 'wall') / med(k, 'wall'):.2f}"
-        base = name.removesuffix("-pair")
-        if ranks == 0 and (base, 1) in runs:
-            speedup = f"ceiling {2 * med((base, 1), 'wall') / med(k, 'wall'):.2f}"
-        shown = "2 x 1 at once" if ranks == 0 else ranks
+        if tag == "2" and one in runs:
+            speedup = f"2 ranks {med(one, 'wall') / med(k, 'wall'):.2f}"
+        if tag == "1x2" and one in runs:
+            two = (name, "2")
+            speedup = f"2 threads {med(one, 'wall') / med(k, 'wall'):.2f}"
+            if two in runs:
+                speedup += f" ({med(two, 'wall') / med(k, 'wall'):.2f} of 2 ranks)"
+        if tag == "base" and one in runs:
+            speedup = f"this tree over {base_rev}: {med(k, 'wall') / med(one, 'wall'):.2f}"
+        pair_base = (name.removesuffix("-pair"), "1")
+        if tag == "0" and pair_base in runs:
+            speedup = f"ceiling {2 * med(pair_base, 'wall') / med(k, 'wall'):.2f}"
+        shown = {"0": "2 x 1 at once", "1": "1 x 1", "2": "2 x 1", "1x2": "1 x 2", "base": f"1 x 1, {base_rev}"}[tag]
         rows.append(f"| {name} | {runs[k][0]['n']} | {shown} | {ms:.1f} | {med(k, 'rate'):.3e} | {med(k, 'pairs'):.3e} | "
                     f"{share(k, 'communication'):.1f} | {share(k, 'neighbour search'):.1f} | {share(k, 'pass 1 (densities)'):.1f} | "
                     f"{share(k, 'pass 3 (forces)'):.1f} | {rest(k):.1f} | "
                     f"{runs[k][0]['rebuilds']}/{steps} | {med(k, 'imbalance'):.3f} | {speedup} |")
+        if tag in ("1", "2", "1x2") and name.startswith("3d"):
+            ratio = ""
+            if tag == "2" and one in runs:
+                ratio = f"{med(k, 'rss') / med(one, 'rss'):.2f}"
+            memory.append(f"| {name} | {runs[k][0]['n']} | {shown} | {startup(k):.1f} | {med(k, 'rss') / 1024:.0f} | {ratio} |")
 table = header + "\n" + "\n".join(rows)
+if memory:
+    table += ("\n\nStart-up (launch to the first step: MPI, the initial state, the first neighbour build and "
+              "force evaluation) and peak resident memory of the largest rank:\n\n"
+              "| case | particles | ranks x threads | start-up s | peak RSS per rank MB | against 1 rank |\n"
+              "|---|---|---|---|---|---|\n" + "\n".join(memory))
 print(table)
 if write:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()

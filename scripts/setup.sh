@@ -4,7 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-packages=(libmpich-dev mpich libhdf5-mpich-dev libclang-dev pkg-config hdf5-tools)
+# time: GNU time, for the peak memory per rank in scripts/bench.sh.
+packages=(libmpich-dev mpich libhdf5-mpich-dev libclang-dev pkg-config hdf5-tools time)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

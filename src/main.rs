@@ -3,7 +3,7 @@
 //! login node without `mpirun`), hand over to the driver.
 //!
 //!   dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT] [--threads N]
-//!   dropmpi check SCENE.toml [--set key.path=value]...
+//!   dropmpi check SCENE.toml [--set key.path=value]... [--cores C]   (C: suggest ranks x threads)
 //!   dropmpi verify FILE...      (snapshots and checkpoints: whole, checksums match)
 //!   dropmpi analyse OUT_DIR [--json] [--particles] [--rest-speed V]   (docs/analysis.md)
 //!
@@ -16,7 +16,7 @@ use dropmpi::scene;
 use std::io::Write;
 use std::path::PathBuf;
 
-const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT] [--threads N]\n       dropmpi check SCENE.toml [--set key.path=value]...\n       dropmpi verify SNAPSHOT_OR_CHECKPOINT.h5...\n       dropmpi analyse OUT_DIR [--json] [--particles] [--rest-speed V]";
+const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT] [--threads N]\n       dropmpi check SCENE.toml [--set key.path=value]... [--cores C]\n       dropmpi verify SNAPSHOT_OR_CHECKPOINT.h5...\n       dropmpi analyse OUT_DIR [--json] [--particles] [--rest-speed V]";
 
 struct Args {
     check: bool,
@@ -26,6 +26,8 @@ struct Args {
     overrides: Vec<String>,
     output: Option<String>,
     restart: Option<String>,
+    /// `check --cores C`: also suggest ranks x threads for C cores.
+    cores: Option<usize>,
 }
 
 fn parse_args(raw: &[String]) -> Result<Args, String> {
@@ -36,6 +38,7 @@ fn parse_args(raw: &[String]) -> Result<Args, String> {
         overrides: Vec::new(),
         output: None,
         restart: None,
+        cores: None,
     };
     let mut rest = raw.iter();
     let mut positional = Vec::new();
@@ -52,6 +55,16 @@ fn parse_args(raw: &[String]) -> Result<Args, String> {
             s if s.starts_with("--threads=") => args
                 .overrides
                 .push(format!("decomposition.threads={}", &s["--threads=".len()..])),
+            "--cores" => {
+                let value = rest.next().ok_or("--cores needs a number of cores")?;
+                args.cores = Some(
+                    value
+                        .parse()
+                        .ok()
+                        .filter(|&c| c >= 1)
+                        .ok_or("--cores needs a whole number >= 1")?,
+                );
+            }
             "--output" => args.output = Some(rest.next().ok_or("--output needs a directory")?.clone()),
             "--restart" => args.restart = Some(rest.next().ok_or("--restart needs a checkpoint file")?.clone()),
             s if s.starts_with("--restart=") => args.restart = Some(s["--restart=".len()..].to_string()),
@@ -68,6 +81,9 @@ fn parse_args(raw: &[String]) -> Result<Args, String> {
                 return Err("verify takes only files".into());
             }
             args.verify = files.to_vec();
+        }
+        _ if args.cores.is_some() && positional.first().is_none_or(|c| c != "check") => {
+            return Err("--cores goes with check".into())
         }
         [cmd, file] if cmd == "check" => {
             args.check = true;
@@ -164,7 +180,7 @@ fn command_without_mpi(raw: &[String]) -> Option<i32> {
                 return Some(2);
             }
         };
-        return Some(match dropmpi::setup::check_initial_state(&setup) {
+        return Some(match dropmpi::setup::check_and_lay_out(&setup, args.cores) {
             Ok(summary) => {
                 if root {
                     say(&format!("{}: ok: {summary}", args.scene));

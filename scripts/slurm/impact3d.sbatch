@@ -5,25 +5,39 @@
 # when the run reaches its end time (exit 0), fails (any other code), or
 # after MAX_JOBS jobs. See docs/cluster.md.
 #
-#   sbatch scripts/slurm/impact3d.sbatch                  # from the repository root
-#   SCENE=input/impact3d.toml OUT=out/impact3d sbatch scripts/slurm/impact3d.sbatch
+#   scripts/slurm/submit.sh input/impact3d.toml 32     # sized to the scene (ranks x threads)
+#   sbatch scripts/slurm/impact3d.sbatch                  # the defaults below, from the repository root
+#   SCENE=input/impact3d.toml OUT=out/impact3d THREADS=4 sbatch --ntasks=8 --cpus-per-task=4 scripts/slurm/impact3d.sbatch
 #
+# The default size, 4 ranks x 1 thread, suits the shipped 25k-particle 3D
+# drop; submit.sh sizes a scene from `dropmpi check SCENE --cores C`.
 #SBATCH --job-name=dropmpi-impact3d
 #SBATCH --nodes=1
-#SBATCH --ntasks-per-node=32
+#SBATCH --ntasks=4
+#SBATCH --cpus-per-task=1
 #SBATCH --time=01:00:00
+# Site lines (uncomment and fill in):
+##SBATCH --account=PROJECT
+##SBATCH --partition=PARTITION
+##SBATCH --qos=QOS
 # SIGTERM to every task 5 minutes before the limit: time for the next
 # checkpoint boundary (at most decomposition.rebalance_every steps) and the write.
 #SBATCH --signal=TERM@300
 #SBATCH --output=dropmpi-impact3d-%j.log
 set -uo pipefail
 cd "${SLURM_SUBMIT_DIR:-.}"
+# Site environment (the MPI and parallel HDF5 dropmpi was built against):
+# module load gcc openmpi hdf5-parallel
 SCENE=${SCENE:-input/impact3d.toml}
+THREADS=${THREADS:-${SLURM_CPUS_PER_TASK:-1}}
+# The PMI srun speaks to the ranks: pmix for Open MPI built with PMIx,
+# pmi2 for MPICH (`srun --mpi=list` names what the site has).
+SRUN_MPI=${SRUN_MPI:-pmi2}
 OUT=${OUT:-out/impact3d}
 MAX_JOBS=${MAX_JOBS:-20}
 JOB_INDEX=${JOB_INDEX:-1}
 # Also a checkpoint every 30 minutes, against a node failure.
-args=(--output "$OUT" --set checkpoint.every_minutes=30)
+args=(--output "$OUT" --threads "$THREADS" --set checkpoint.every_minutes=30)
 if [ -f "$OUT/checkpoint.h5" ]; then
   args+=(--restart "$OUT/checkpoint.h5")
 fi
@@ -31,7 +45,7 @@ rm -f "$OUT/run-status"
 echo "dropmpi chain job $JOB_INDEX of at most $MAX_JOBS: $SCENE ${args[*]}"
 # srun delivers --signal to every task; with a site mpirun instead, use
 # "#SBATCH --signal=B:TERM@300" and forward it: trap 'kill -TERM $pid' TERM.
-RUST_LOG=${RUST_LOG:-info} srun dropmpi "$SCENE" "${args[@]}" &
+RUST_LOG=${RUST_LOG:-info} srun --mpi="$SRUN_MPI" --cpus-per-task="$THREADS" dropmpi "$SCENE" "${args[@]}" &
 pid=$!
 wait $pid
 code=$?
@@ -50,8 +64,8 @@ case $code in
       exit 4
     fi
     echo "dropmpi: stopped at the time limit with a checkpoint; resubmitting"
-    SCENE=$SCENE OUT=$OUT MAX_JOBS=$MAX_JOBS JOB_INDEX=$((JOB_INDEX + 1)) \
-      sbatch --export=ALL scripts/slurm/impact3d.sbatch
+    SCENE=$SCENE OUT=$OUT THREADS=$THREADS MAX_JOBS=$MAX_JOBS JOB_INDEX=$((JOB_INDEX + 1)) \
+      sbatch --export=ALL --ntasks="${SLURM_NTASKS:-4}" --cpus-per-task="$THREADS" scripts/slurm/impact3d.sbatch
     ;;
   *) echo "dropmpi: failed with exit code $code (1 I/O, 2 bad input, 3 unstable); not resubmitting" >&2; exit $code ;;
 esac

@@ -10,6 +10,7 @@ use crate::scene::schema::{BarrierCheck, Scene, WallShape};
 use crate::scene::wall::wall_barrier;
 use crate::scene::SceneError;
 use nalgebra::SVector;
+use std::collections::HashMap;
 
 /// Before any relaxation: refuse drops whose (scaled, placed) lattice lies
 /// deeper than `margin` inside the wall or farther than `margin` outside the
@@ -77,6 +78,7 @@ pub fn check_wall_overlap<const D: usize>(
     wall: &[SVector<f64, D>],
 ) -> Result<(), SceneError> {
     let Some(w) = &scene.wall else { return Ok(()) };
+    let near_wall = PointCells::new(wall, w.range);
     for (k, points) in drops.iter().enumerate() {
         for x in points {
             // A plane wall's top sheet acts like a row of wall particles at every x.
@@ -84,7 +86,7 @@ pub fn check_wall_overlap<const D: usize>(
                 WallShape::Particles => x[1] < w.y + 1e-12,
                 WallShape::Plane => x[1] < w.y + w.range - 1e-12,
             };
-            let overlapping = wall.iter().any(|p| (p - x).norm() < w.range);
+            let overlapping = near_wall.any_within(x, w.range);
             if below || overlapping {
                 return Err(SceneError::new(
                     &format!("drop.{k}.center"),
@@ -98,6 +100,51 @@ pub fn check_wall_overlap<const D: usize>(
         }
     }
     Ok(())
+}
+
+/// Points binned in cells of a given size, to ask whether any lies within
+/// that distance of a position: the 3^D cells around it are enough, so the
+/// wall-overlap check is O(N_fluid + N_wall), not their product (a 1M drop
+/// on its wall would be 10^12 distance tests).
+struct PointCells<'a, const D: usize> {
+    points: &'a [SVector<f64, D>],
+    inv_cell: f64,
+    cells: HashMap<[i64; D], Vec<u32>>,
+}
+
+impl<'a, const D: usize> PointCells<'a, D> {
+    fn new(points: &'a [SVector<f64, D>], cell: f64) -> Self {
+        let inv_cell = 1.0 / cell;
+        let mut cells: HashMap<[i64; D], Vec<u32>> = HashMap::new();
+        for (k, x) in points.iter().enumerate() {
+            cells.entry(Self::cell_of(x, inv_cell)).or_default().push(k as u32);
+        }
+        Self {
+            points,
+            inv_cell,
+            cells,
+        }
+    }
+
+    fn cell_of(x: &SVector<f64, D>, inv_cell: f64) -> [i64; D] {
+        std::array::from_fn(|d| (x[d] * inv_cell).floor() as i64)
+    }
+
+    /// Is any point at distance < `radius` (at most the cell size) from x?
+    fn any_within(&self, x: &SVector<f64, D>, radius: f64) -> bool {
+        let centre = Self::cell_of(x, self.inv_cell);
+        (0..3usize.pow(D as u32)).any(|s| {
+            let mut rest = s;
+            let cell: [i64; D] = std::array::from_fn(|d| {
+                let off = (rest % 3) as i64 - 1;
+                rest /= 3;
+                centre[d] + off
+            });
+            self.cells
+                .get(&cell)
+                .is_some_and(|ks| ks.iter().any(|&k| (self.points[k as usize] - x).norm() < radius))
+        })
+    }
 }
 
 /// docs/model.md §24 item 2: compare the wall's barrier with the largest kinetic
@@ -162,4 +209,45 @@ pub fn check_barrier<const D: usize>(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cell grid answers what testing every point answers, near and
+    /// across cell faces, for negative coordinates too.
+    fn any_within_matches_every_point<const D: usize>() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = |lo: f64, hi: f64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            lo + (hi - lo) * (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let points: Vec<SVector<f64, D>> = (0..400).map(|_| SVector::from_fn(|_, _| uniform(-6.0, 6.0))).collect();
+        let radius = 0.7;
+        let cells = PointCells::new(&points, radius);
+        let (mut near, mut far) = (0, 0);
+        for _ in 0..4000 {
+            let x = SVector::<f64, D>::from_fn(|_, _| uniform(-7.0, 7.0));
+            let expected = points.iter().any(|p| (p - x).norm() < radius);
+            assert_eq!(cells.any_within(&x, radius), expected, "{x:?}");
+            if expected {
+                near += 1;
+            } else {
+                far += 1;
+            }
+        }
+        assert!(
+            near > 100 && far > 100,
+            "{near} near, {far} far: the sample tests both answers"
+        );
+    }
+
+    #[test]
+    fn point_cells_agree_with_the_brute_force_test() {
+        any_within_matches_every_point::<2>();
+        any_within_matches_every_point::<3>();
+    }
 }

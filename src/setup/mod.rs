@@ -185,29 +185,37 @@ fn report_relaxed<const D: usize>(setup: &Setup, k: usize, n: usize, relaxed: &R
 /// `dropmpi check`: build the physics and the unrelaxed initial particles,
 /// run the wall, box and barrier checks, but write nothing and run no step.
 pub fn check_initial_state(setup: &Setup) -> Result<String, SceneError> {
+    check_and_lay_out(setup, None)
+}
+
+/// `dropmpi check SCENE --cores C`: the check, and the layout it suggests
+/// for C cores (`suggested_layout`) as a last line "layout for C cores: R
+/// ranks x T threads ...", which the batch scripts read.
+pub fn check_and_lay_out(setup: &Setup, cores: Option<usize>) -> Result<String, SceneError> {
     let mut unrelaxed = setup.clone();
     unrelaxed.scene.relax = None;
     let scene = &setup.scene;
-    let n = match scene.dimension {
-        2 => initial_particles::<2>(
-            &unrelaxed,
-            &Physics::from_scene(scene, setup.rho_liquid),
-            &Domain::serial(),
-        )?
-        .len(),
-        _ => initial_particles::<3>(
-            &unrelaxed,
-            &Physics::from_scene(scene, setup.rho_liquid),
-            &Domain::serial(),
-        )?
-        .len(),
+    let axis = scene.decomposition.split_axis.index();
+    let (n, extent, halo) = match scene.dimension {
+        2 => extent_of::<2>(&unrelaxed, axis)?,
+        _ => extent_of::<3>(&unrelaxed, axis)?,
     };
     let wall = setup
         .wall_attraction_summary()
         .map(|w| format!("; {w}"))
         .unwrap_or_default();
+    let layout = cores
+        .map(|c| {
+            let (ranks, threads) = suggested_layout(extent, halo, c);
+            format!(
+                "\nlayout for {c} cores: {ranks} ranks x {threads} threads (slabs across {:?} at least {:.1} wide, 4 x the halo {halo:.2}, over an extent of {extent:.1})",
+                scene.decomposition.split_axis,
+                SLAB_WIDTH_IN_HALOS * halo
+            )
+        })
+        .unwrap_or_default();
     Ok(format!(
-        "{n} particles, {}D{wall}{}",
+        "{n} particles, {}D{wall}{}{layout}",
         scene.dimension,
         if scene.relax.is_some() {
             " (relaxation not run by check; overlap checked on the unrelaxed lattice)"
@@ -215,4 +223,73 @@ pub fn check_initial_state(setup: &Setup) -> Result<String, SceneError> {
             ""
         }
     ))
+}
+
+/// The particle count of the unrelaxed initial state, the extent the run
+/// spans across the split axis (the domain box when the scene has one:
+/// an impact spreads over it; else the initial particles) and the halo width.
+fn extent_of<const D: usize>(setup: &Setup, axis: usize) -> Result<(usize, f64, f64), SceneError> {
+    let scene = &setup.scene;
+    let physics = Physics::<D>::from_scene(scene, setup.rho_liquid);
+    let particles = initial_particles::<D>(setup, &physics, &Domain::serial())?;
+    let extent = match &scene.domain {
+        Some(b) => b.max[axis] - b.min[axis],
+        None => {
+            let (lo, hi) = particles
+                .position
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                    (lo.min(x[axis]), hi.max(x[axis]))
+                });
+            (hi - lo).max(0.0)
+        }
+    };
+    Ok((
+        particles.len(),
+        extent,
+        physics.cutoffs().max() + scene.decomposition.skin,
+    ))
+}
+
+/// Slabs thinner than this many halo widths carry more ghosts than owned
+/// particles (each face brings a halo's width of ghosts), so more ranks
+/// along one axis stop paying: docs/cluster.md, "Choosing ranks".
+pub const SLAB_WIDTH_IN_HALOS: f64 = 4.0;
+
+/// Ranks x threads for `cores` cores: as many ranks (one slab each) as
+/// slabs of `SLAB_WIDTH_IN_HALOS` halos fit across `extent`, at most one per
+/// core, and the cores left over as threads of each rank.
+pub fn suggested_layout(extent: f64, halo: f64, cores: usize) -> (usize, usize) {
+    let cores = cores.max(1);
+    let slabs = (extent / (SLAB_WIDTH_IN_HALOS * halo)).floor();
+    let ranks = if slabs.is_finite() && slabs >= 1.0 {
+        (slabs as usize).min(cores)
+    } else {
+        1
+    };
+    (ranks, (cores / ranks).max(1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::suggested_layout;
+
+    #[test]
+    fn layout_fills_the_cores_with_slabs_of_four_halos_then_threads() {
+        // 140 across at a halo of 5.4: 6 slabs of at least 21.6.
+        assert_eq!(suggested_layout(140.0, 5.4, 32), (6, 5));
+        // Room for more slabs than cores: one rank per core.
+        assert_eq!(suggested_layout(1400.0, 5.4, 32), (32, 1));
+        // Narrower than one slab, or no extent: one rank, every core a thread.
+        assert_eq!(suggested_layout(10.0, 5.4, 8), (1, 8));
+        assert_eq!(suggested_layout(0.0, 5.4, 4), (1, 4));
+        assert_eq!(suggested_layout(f64::NAN, 5.4, 4), (1, 4));
+        // Never more ranks x threads than cores, never 0 of either.
+        for cores in 1..40 {
+            for extent in [0.0, 20.0, 50.0, 300.0, 5000.0] {
+                let (r, t) = suggested_layout(extent, 5.4, cores);
+                assert!(r >= 1 && t >= 1 && r * t <= cores, "{extent}, {cores} cores: {r} x {t}");
+            }
+        }
+    }
 }

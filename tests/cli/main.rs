@@ -260,3 +260,22 @@ fn commands_other_than_a_run_need_no_mpi() {
     let result = no_mpi(&[scene_arg, "--output", second.to_str().unwrap()]);
     assert_ne!(result.status.code(), Some(0), "a run started without MPI");
 }
+
+/// `check --cores C` ends with the layout line the batch scripts read
+/// (scripts/cluster/layout.sh), and `--cores` without `check` is refused.
+#[test]
+fn check_suggests_ranks_and_threads_for_a_core_count() {
+    let dir = scratch("layout");
+    let scene = dir.join("scene.toml");
+    // A 40-wide box across x at the default halo of 5.4 (H 5 + skin 0.4): one slab of 21.6.
+    let body = format!("{DROP}[domain]\nmin = [-20.0, -20.0]\nmax = [20.0, 20.0]\n");
+    std::fs::write(&scene, scene_text(&dir.join("out"), &body)).unwrap();
+    let out = run(&["check", scene.to_str().unwrap(), "--cores", "8"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let last = stdout.lines().last().unwrap_or_default();
+    assert!(last.starts_with("layout for 8 cores: 1 ranks x 8 threads"), "{stdout}");
+    let refused = run(&[scene.to_str().unwrap(), "--cores", "8"]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--cores goes with check"));
+}

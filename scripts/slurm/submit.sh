@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Submit the impact chain (impact3d.sbatch) with ranks x threads sized to the
+# scene: as many ranks as slabs of 4 halo widths fit across the run's extent,
+# the rest of the node's cores as threads (scripts/cluster/layout.sh).
+#
+#   scripts/slurm/submit.sh SCENE [CORES_PER_NODE] [OUT]
+#   scripts/slurm/submit.sh input/impact3d.toml 64 out/impact3d
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+scene=${1:?usage: submit.sh SCENE [CORES_PER_NODE] [OUT]}
+cores=${2:-32}
+out=${3:-out/$(basename "$scene" .toml)}
+read -r ranks threads < <(scripts/cluster/layout.sh "$scene" "$cores")
+echo "submitting $scene: $ranks ranks x $threads threads on one node of $cores cores, output $out"
+SCENE=$scene OUT=$out THREADS=$threads sbatch --export=ALL --nodes=1 --ntasks="$ranks" \
+  --cpus-per-task="$threads" scripts/slurm/impact3d.sbatch
