@@ -18,6 +18,7 @@
 #   REPEATS=5 scripts/bench.sh       more repeats
 #   CASES="2d-40k" scripts/bench.sh  a subset (names as in the table)
 #   BASE=6ee5efe~1 scripts/bench.sh  also the per-core speed-up over that commit
+#   BASE=REV BASE_BIN=path scripts/bench.sh   the same with REV's binary already built
 set -euo pipefail
 cd "$(dirname "$0")/.."
 write=0
@@ -34,10 +35,12 @@ cleanup() {
   if [[ -n "$base_tree" ]]; then git worktree remove --force "$base_tree" >/dev/null 2>&1 || true; fi
 }
 trap cleanup EXIT
-base_bin=""
+base_bin="${BASE_BIN:-}"
 base_rev=""
 if [[ -n "${BASE:-}" ]]; then
   base_rev=$(git rev-parse --short "$BASE")
+fi
+if [[ -n "$base_rev" && -z "$base_bin" ]]; then
   base_tree="$work/base-tree"
   git worktree add --detach --quiet "$base_tree" "$base_rev"
   echo "building the baseline $base_rev" >&2
@@ -92,6 +95,9 @@ for case in "${all_cases[@]}"; do
       # "RxT": R ranks of T threads each.
       threads=1
       if [[ "$ranks" == *x* ]]; then threads=${ranks#*x}; ranks=${ranks%x*}; fi
+      # Only when asked: a baseline from before --threads existed refuses it.
+      thread_args=()
+      [[ "$threads" != 1 ]] && thread_args=(--threads "$threads")
       binaries=("$bin")
       if [[ -n "$base_bin" && " $base_cases " == *" $name "* && "$ranks" == 1 && "$threads" == 1 ]]; then
         binaries+=("$base_bin")
@@ -105,7 +111,7 @@ for case in "${all_cases[@]}"; do
         started=$(date +%s.%N)
         # Peak RSS per rank: GNU time around each rank, one line each.
         if ! RUST_LOG=info mpirun -n "$ranks" /usr/bin/time -a -o "$out.rss" -f "%M" \
-            "$b" "$scene" "${sets[@]}" --threads "$threads" --output "$out" > "$out.log" 2>&1; then
+            "$b" "$scene" "${sets[@]}" "${thread_args[@]}" --output "$out" > "$out.log" 2>&1; then
           echo "bench: $name on $ranks rank(s) failed; its log:" >&2
           cat "$out.log" >&2
           exit 1
@@ -229,6 +235,25 @@ if memory:
               "force evaluation) and peak resident memory of the largest rank:\n\n"
               "| case | particles | ranks x threads | start-up s | peak RSS per rank MB | against 1 rank |\n"
               "|---|---|---|---|---|---|\n" + "\n".join(memory))
+# The targets of issue 16, from the rows above (only those this run measured).
+targets = []
+def verdict(ok):
+    return "met" if ok else "**missed**"
+if ("3d-50k", "base") in runs and ("3d-50k", "1") in runs:
+    r = med(("3d-50k", "base"), "wall") / med(("3d-50k", "1"), "wall")
+    targets.append(f"| 3D 50k per core >= 1.6x the baseline {base_rev} | {r:.2f}x | {verdict(r >= 1.6)} |")
+for name in ("3d-50k", "2d-40k"):
+    if (name, "1x2") in runs and (name, "2") in runs:
+        r = med((name, "1x2"), "wall") / med((name, "2"), "wall")
+        targets.append(f"| {name}: 1 rank x 2 threads within 5 % of 2 ranks | step time {100 * (r - 1):+.1f} % | {verdict(r <= 1.05)} |")
+if ("3d-1m", "2") in runs:
+    t = startup(("3d-1m", "2"))
+    targets.append(f"| 3D 1M ball starts within 60 s on 2 ranks | {t:.1f} s | {verdict(t <= 60)} |")
+    if ("3d-1m", "1") in runs:
+        r = med(("3d-1m", "2"), "rss") / med(("3d-1m", "1"), "rss")
+        targets.append(f"| 3D 1M: peak RSS per rank on 2 ranks <= 0.6 of 1 rank | {r:.2f} | {verdict(r <= 0.6)} |")
+if targets:
+    table += "\n\nAgainst the targets of issue 16:\n\n| target | measured | verdict |\n|---|---|---|\n" + "\n".join(targets)
 print(table)
 if write:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
