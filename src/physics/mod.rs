@@ -213,6 +213,7 @@ impl<const D: usize> Physics<D> {
     /// T = (u + a rho*) / c_v from the evolved u. Rows run on the threads of
     /// `blocks` (`crate::threads`); each row is one thread's, in list order.
     pub fn density_pass(&self, p: &mut Particles<D>, nl: &NeighborList, blocks: &RowBlocks) {
+        assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
         let rows = map_rows(blocks, |i| {
             (p.kind[i] == Kind::Fluid).then(|| self.density_row(p, nl, i))
         });
@@ -346,6 +347,7 @@ impl<const D: usize> Physics<D> {
             shift.resize(p.n_owned, SVector::zeros());
             return;
         };
+        assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
         let h = self.short.h;
         *shift = map_rows(blocks, |i| {
             if p.kind[i] != Kind::Fluid {
@@ -358,6 +360,7 @@ impl<const D: usize> Physics<D> {
 
     /// Pass 2 (only with conduction): the heat flux Q_i / rho_i^2.
     pub fn heat_flux_pass(&self, p: &mut Particles<D>, nl: &NeighborList, blocks: &RowBlocks) {
+        assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
         let Some(cond) = &self.conduction else { return };
         let h2 = self.short.h * self.short.h;
         let rows = map_rows(blocks, |i| {
@@ -401,6 +404,7 @@ impl<const D: usize> Physics<D> {
     /// attraction); the attraction alone then visits the long part.
     /// `clock` keys the pair noise (unused without it).
     pub fn force_pass(&self, p: &mut Particles<D>, nl: &NeighborList, blocks: &RowBlocks, clock: NoiseClock) {
+        assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
         // Two monomorphised rows: isothermal runs skip every du/dt term.
         let rows = if self.energy_mode() {
             map_rows(blocks, |i| self.force_row::<true>(p, nl, i, clock))

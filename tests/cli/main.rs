@@ -145,6 +145,12 @@ fn negative_viscosity() {
 }
 
 #[test]
+fn zero_threads() {
+    let line = expect_bad("threads", DROP, "decomposition.threads", &["--threads", "0"]);
+    assert!(line.contains("from 1 to"), "{line}");
+}
+
+#[test]
 fn bad_override() {
     expect_bad("override", DROP, "--set", &["--set", "drop.7.n=[2,2]"]);
 }
