@@ -238,6 +238,18 @@ pub fn build<const D: usize>(
         wall_end: vec![0; n_owned],
         ..Default::default()
     };
+    // The list is most of a rank's memory in 3D (about 1150 entries of 4
+    // bytes per particle), so it is never held twice: one block's arrays
+    // become the list's, and several are joined into one reserved array,
+    // each freed once copied.
+    let (n_fluid, n_wall) = parts
+        .iter()
+        .fold((0, 0), |(f, w), part| (f + part.fluid.len(), w + part.wall.len()));
+    let single = parts.len() == 1;
+    if !single {
+        list.fluid.reserve_exact(n_fluid);
+        list.wall.reserve_exact(n_wall);
+    }
     for part in parts {
         let (fluid0, wall0) = (list.fluid.len() as u32, list.wall.len() as u32);
         for row in &part.rows {
@@ -248,8 +260,13 @@ pub fn build<const D: usize>(
             list.wall_start[i] = wall0 + row.wall_start;
             list.wall_end[i] = wall0 + row.wall_end;
         }
-        list.fluid.extend_from_slice(&part.fluid);
-        list.wall.extend_from_slice(&part.wall);
+        if single {
+            list.fluid = part.fluid;
+            list.wall = part.wall;
+        } else {
+            list.fluid.extend_from_slice(&part.fluid);
+            list.wall.extend_from_slice(&part.wall);
+        }
     }
     list.pairs = (list.fluid.len() + list.wall.len()) as u64;
     list

@@ -528,17 +528,20 @@ fn for_each_within<const D: usize>(
 ) {
     const BLOCK: usize = 64;
     let mut inside = [0u32; BLOCK];
+    let mut x_inside = [SVector::<f64, D>::zeros(); BLOCK];
+    let mut r2_inside = [0.0f64; BLOCK];
     for block in list.chunks(BLOCK) {
         let mut n = 0;
         for &j in block {
-            let r2 = (xi - p.position[j as usize]).norm_squared();
+            let x_ij = xi - p.position[j as usize];
+            let r2 = x_ij.norm_squared();
             inside[n] = j;
+            x_inside[n] = x_ij;
+            r2_inside[n] = r2;
             n += usize::from(r2 < radius2);
         }
-        for &j in &inside[..n] {
-            let j = j as usize;
-            let x_ij = xi - p.position[j];
-            each(j, x_ij, x_ij.norm_squared());
+        for k in 0..n {
+            each(inside[k] as usize, x_inside[k], r2_inside[k]);
         }
     }
 }
@@ -591,5 +594,47 @@ fn wall_accelerate<const D: usize>(
     }
     if let Some(a) = &wall.adhesion {
         *acc += attract * a.scale();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `for_each_within` visits what a test of every pair visits, in list
+    /// order, with the same x_ij and r^2 bits, across its block boundaries.
+    #[test]
+    fn for_each_within_is_the_tested_pair_loop() {
+        let mut p = Particles::<3>::default();
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = |lo: f64, hi: f64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            lo + (hi - lo) * (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for id in 0..300u64 {
+            let x = SVector::<f64, 3>::from_fn(|_, _| uniform(-2.9, 2.9));
+            p.push(id, Kind::Fluid, 0, 1.0, x, SVector::zeros(), 0.0);
+        }
+        let xi = SVector::<f64, 3>::new(0.1, -0.2, 0.05);
+        // Every list length around the block size of 64, and one of 299.
+        for len in (0..140).chain([299]) {
+            let list: Vec<u32> = (1..=len as u32).collect();
+            let radius2 = 2.5 * 2.5;
+            let mut expected = Vec::new();
+            for &j in &list {
+                let x_ij = xi - p.position[j as usize];
+                let r2 = x_ij.norm_squared();
+                if r2 < radius2 {
+                    expected.push((j as usize, x_ij.map(f64::to_bits), r2.to_bits()));
+                }
+            }
+            let mut seen = Vec::new();
+            for_each_within(&p, xi, &list, radius2, |j, x_ij, r2| {
+                seen.push((j, x_ij.map(f64::to_bits), r2.to_bits()))
+            });
+            assert_eq!(seen, expected, "list of {len}");
+        }
     }
 }

@@ -468,6 +468,10 @@ impl<'d, const D: usize> Simulation<'d, D> {
         }
         let t0 = Instant::now();
         if rebuild {
+            // The old list is freed first: in 3D the list is most of a
+            // rank's memory, and holding two doubled the peak at the rebuild
+            // after the first rebalance.
+            self.neighbors = NeighborList::default();
             self.neighbors = neighbors::build(&self.particles, &cutoffs, &self.origin, self.layout.threads);
             // The passes' rows in blocks of about equal neighbour counts.
             let nl = &self.neighbors;
