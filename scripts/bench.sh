@@ -68,8 +68,10 @@ logs="$work/logs.txt"
 for case in "${all_cases[@]}"; do
   read -r name scene steps rank_list overrides <<< "$case"
   [[ " $selected " == *" $name "* ]] || continue
-  for ranks in ${rank_list//,/ }; do
-    for ((k = 1; k <= repeats; k++)); do
+  # Repeats outside, rank counts inside: the configurations of a case take
+  # turns, so a noisy minute of the shared machine falls on all of them.
+  for ((k = 1; k <= repeats; k++)); do
+    for ranks in ${rank_list//,/ }; do
       out="$work/$name-$ranks-$k"
       sets=(--set "run.steps=$steps")
       for o in $overrides; do sets+=(--set "$o"); done
