@@ -21,3 +21,18 @@ pub mod scene;
 pub mod setup;
 pub mod signals;
 pub mod threads;
+
+/// Helpers of the unit tests inside the crate.
+#[cfg(test)]
+pub(crate) mod test_support {
+    /// Uniform numbers in [lo, hi) from a xorshift64 generator with `seed` (not 0).
+    pub fn uniform(seed: u64) -> impl FnMut(f64, f64) -> f64 {
+        let mut state = seed;
+        move |lo, hi| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            lo + (hi - lo) * (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+}

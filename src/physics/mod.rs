@@ -606,13 +606,7 @@ mod tests {
     #[test]
     fn for_each_within_is_the_tested_pair_loop() {
         let mut p = Particles::<3>::default();
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut uniform = |lo: f64, hi: f64| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            lo + (hi - lo) * (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = crate::test_support::uniform(0x9e37_79b9_7f4a_7c15u64);
         for id in 0..300u64 {
             let x = SVector::<f64, 3>::from_fn(|_, _| uniform(-2.9, 2.9));
             p.push(id, Kind::Fluid, 0, 1.0, x, SVector::zeros(), 0.0);

@@ -218,13 +218,7 @@ mod tests {
     /// The cell grid answers what testing every point answers, near and
     /// across cell faces, for negative coordinates too.
     fn any_within_matches_every_point<const D: usize>() {
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut uniform = |lo: f64, hi: f64| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            lo + (hi - lo) * (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = crate::test_support::uniform(0x2545_f491_4f6c_dd1du64);
         let points: Vec<SVector<f64, D>> = (0..400).map(|_| SVector::from_fn(|_, _| uniform(-6.0, 6.0))).collect();
         let radius = 0.7;
         let cells = PointCells::new(&points, radius);
