@@ -1,9 +1,15 @@
 //! Migration and halo exchange over slabs.
 //!
 //! Records are flat `f64` runs (ids and small integers travel as exact bit
-//! patterns), so one all-to-all-v moves a whole exchange. Ghosts are
-//! appended in source-rank order; the physics does not care, because the
-//! neighbour order is canonical (`neighbors.rs`).
+//! patterns), so one message per partner moves a whole exchange. The
+//! partners are the ranks whose widened slabs overlap this rank's
+//! (`Slabs::partners`): a halo exchange or a migration between rebuilds
+//! talks only to them, point to point (`ExchangeMode::Partners`, the
+//! default). A migration after the faces moved may need any rank: it then
+//! takes the all-to-all-v over every rank, which `ExchangeMode::AllToAll`
+//! uses for everything. Ghosts are appended in source-rank order either
+//! way; the physics does not care, because the neighbour order is canonical
+//! (`neighbors.rs`).
 //!
 //! The halo plan (which owned particle goes to which rank) is made when the
 //! neighbour list is rebuilt and reused until the next rebuild: every later
@@ -15,12 +21,42 @@ use super::Domain;
 use crate::particles::{Field, Kind, Particles};
 use nalgebra::SVector;
 
+/// How exchanges travel (`decomposition.exchange`): both give the same
+/// bits, so the choice is speed only.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExchangeMode {
+    /// Point-to-point with the halo partners; an all-to-all only for a
+    /// migration that needs a rank beyond them.
+    #[default]
+    Partners,
+    /// One all-to-all-v over every rank for every exchange.
+    AllToAll,
+}
+
+impl ExchangeMode {
+    /// The scene's name of the mode.
+    pub fn name(self) -> &'static str {
+        match self {
+            ExchangeMode::Partners => "partners",
+            ExchangeMode::AllToAll => "all_to_all",
+        }
+    }
+}
+
 /// The slabs and the current halo plan of this rank.
 #[derive(Clone, Debug)]
 pub struct Decomposition {
     pub slabs: Slabs,
     /// Ghost width: the largest cutoff plus the neighbour-list skin.
     pub halo_width: f64,
+    pub mode: ExchangeMode,
+    /// The halo partners of the plan (`Slabs::partners`), ascending.
+    partners: Vec<usize>,
+    /// Migrations that went to the partners only, and those that took the
+    /// all-to-all (a rank beyond the partners, or `AllToAll`).
+    pub migrations_to_partners: u64,
+    pub migrations_to_all: u64,
     /// Owned indices sent to each rank as ghosts (empty for this rank).
     send: Vec<Vec<u32>>,
     /// Ghosts received from each rank, in rank order.
@@ -107,11 +143,15 @@ pub fn halo_plan(slabs: &Slabs, me: usize, width: f64, coordinates: &[f64]) -> V
 }
 
 impl Decomposition {
-    pub fn new(slabs: Slabs, halo_width: f64) -> Self {
+    pub fn new(slabs: Slabs, halo_width: f64, mode: ExchangeMode) -> Self {
         let ranks = slabs.ranks();
         Self {
             slabs,
             halo_width,
+            mode,
+            partners: Vec::new(),
+            migrations_to_partners: 0,
+            migrations_to_all: 0,
             send: vec![Vec::new(); ranks],
             recv_counts: vec![0; ranks],
         }
@@ -125,6 +165,26 @@ impl Decomposition {
     /// Ghost copies this rank sends per exchange.
     pub fn sent_count(&self) -> usize {
         self.send.iter().map(Vec::len).sum()
+    }
+
+    /// The ranks this rank trades ghosts with since the last rebuild.
+    pub fn partners(&self) -> &[usize] {
+        &self.partners
+    }
+
+    /// Send `out[r]` to each rank r and receive, by `mode`: to `partners`
+    /// point to point, or all-to-all.
+    fn send_and_receive(
+        &self,
+        domain: &Domain,
+        partners: &[usize],
+        out: &[Vec<f64>],
+        expected: Option<&[usize]>,
+    ) -> (Vec<f64>, Vec<usize>) {
+        match self.mode {
+            ExchangeMode::Partners => domain.exchange_with_partners(partners, out, expected),
+            ExchangeMode::AllToAll => domain.exchange_with_counts(out, expected),
+        }
     }
 
     /// Drop the ghosts, keep only the owned particles of this rank's slab and
@@ -149,7 +209,18 @@ impl Decomposition {
             })
             .collect();
         p.retain_owned(&keep);
-        let arrived = domain.exchange(&out, None);
+        // Between rebuilds particles move less than the halo width, to a
+        // partner; after the faces moved they may need any rank. One flag
+        // over all ranks keeps every rank on the same path.
+        let partners = self.slabs.partners(me, self.halo_width);
+        let beyond = (0..out.len()).any(|r| !out[r].is_empty() && !partners.contains(&r));
+        let arrived = if self.mode == ExchangeMode::Partners && !domain.any(beyond) {
+            self.migrations_to_partners += 1;
+            domain.exchange_with_partners(&partners, &out, None).0
+        } else {
+            self.migrations_to_all += 1;
+            domain.exchange(&out, None)
+        };
         for rec in arrived.chunks_exact(owned_record::<D>()) {
             unpack_owned(rec, p);
         }
@@ -171,6 +242,7 @@ impl Decomposition {
         let axis = self.slabs.axis;
         let coordinates: Vec<f64> = p.position[..p.n_owned].iter().map(|x| x[axis]).collect();
         self.send = halo_plan(&self.slabs, domain.rank as usize, self.halo_width, &coordinates);
+        self.partners = self.slabs.partners(domain.rank as usize, self.halo_width);
         let out: Vec<Vec<f64>> = self
             .send
             .iter()
@@ -187,7 +259,7 @@ impl Decomposition {
                 rec
             })
             .collect();
-        let (arrived, counts) = domain.exchange_with_counts(&out, None);
+        let (arrived, counts) = self.send_and_receive(domain, &self.partners, &out, None);
         let len = ghost_record::<D>();
         self.recv_counts = counts.iter().map(|c| c / len).collect();
         for rec in arrived.chunks_exact(len) {
@@ -227,7 +299,7 @@ impl Decomposition {
             })
             .collect();
         let expected: Vec<usize> = self.recv_counts.iter().map(|c| c * width).collect();
-        let arrived = domain.exchange(&out, Some(&expected));
+        let (arrived, _) = self.send_and_receive(domain, &self.partners, &out, Some(&expected));
         let first = p.n_owned;
         for (k, rec) in arrived.chunks_exact(width).enumerate() {
             unpack(p, first + k, rec);

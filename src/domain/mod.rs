@@ -29,6 +29,11 @@ fn displacements(counts: &[Count]) -> Vec<Count> {
         .collect()
 }
 
+/// The tag of `exchange_with_partners`' messages. Every rank makes its
+/// exchanges in the same sequence and MPI keeps messages of one source and
+/// tag in order, so one tag serves them all.
+const PARTNER_TAG: mpi::Tag = 17;
+
 /// The process group a run lives in.
 pub struct Domain {
     world: Option<SimpleCommunicator>,
@@ -217,6 +222,61 @@ impl Domain {
         (arrived, recv_counts.iter().map(|&c| c as usize).collect())
     }
 
+    /// `exchange_with_counts` with `partners` only: point-to-point messages
+    /// (non-blocking sends, receives in ascending rank order) instead of an
+    /// all-to-all over every rank. `partners` must ascend, exclude this rank,
+    /// be symmetric (r lists this rank when this rank lists r) and cover every
+    /// non-empty `out[r]`. What arrives is concatenated in source-rank order,
+    /// as `exchange_with_counts` does, so both give the same values in the
+    /// same order. A receiver without `expected` counts probes each message's
+    /// size: no count exchange either way.
+    pub fn exchange_with_partners(
+        &self,
+        partners: &[usize],
+        out: &[Vec<f64>],
+        expected: Option<&[usize]>,
+    ) -> (Vec<f64>, Vec<usize>) {
+        let Some(w) = &self.world else {
+            return (Vec::new(), vec![0]);
+        };
+        debug_assert!(partners.windows(2).all(|p| p[0] < p[1]), "partners ascend");
+        debug_assert!(
+            (0..out.len()).all(|r| out[r].is_empty() || partners.contains(&r)),
+            "every message goes to a partner"
+        );
+        let mut counts = vec![0usize; self.size as usize];
+        let mut arrived = Vec::with_capacity(expected.map_or(0, |e| e.iter().sum()));
+        mpi::request::scope(|scope| {
+            let sends: Vec<_> = partners
+                .iter()
+                .map(|&r| {
+                    w.process_at_rank(r as i32)
+                        .immediate_send_with_tag(scope, &out[r][..], PARTNER_TAG)
+                })
+                .collect();
+            for &r in partners {
+                let source = w.process_at_rank(r as i32);
+                match expected {
+                    Some(e) => {
+                        let start = arrived.len();
+                        arrived.resize(start + e[r], 0.0);
+                        source.receive_into_with_tag(&mut arrived[start..], PARTNER_TAG);
+                        counts[r] = e[r];
+                    }
+                    None => {
+                        let (values, _) = source.receive_vec_with_tag::<f64>(PARTNER_TAG);
+                        counts[r] = values.len();
+                        arrived.extend_from_slice(&values);
+                    }
+                }
+            }
+            for send in sends {
+                send.wait();
+            }
+        });
+        (arrived, counts)
+    }
+
     /// `exchange_with_counts` without the counts.
     pub fn exchange(&self, out: &[Vec<f64>], expected: Option<&[usize]>) -> Vec<f64> {
         self.exchange_with_counts(out, expected).0
@@ -262,6 +322,18 @@ impl Domain {
         match self.first_message(keyed) {
             None => Ok(()),
             Some(m) => Err(m),
+        }
+    }
+
+    /// A per-rank result made collective without a rank prefix: if any rank
+    /// failed, every rank returns the error of the lowest failing rank (in a
+    /// serial domain: the error itself).
+    pub fn first_error<T>(&self, local: Result<T, String>) -> Result<T, String> {
+        let keyed = local.as_ref().err().map(|m| (self.rank as u64, m.clone()));
+        match (self.first_message(keyed), local) {
+            (None, Ok(v)) => Ok(v),
+            (Some(m), _) => Err(m),
+            (None, Err(m)) => Err(m),
         }
     }
 

@@ -51,6 +51,18 @@ impl Slabs {
         first..end.max(first)
     }
 
+    /// The ranks other than `me` whose slab, widened by `width`, overlaps
+    /// `me`'s widened slab (closed ends: a superset of those that trade
+    /// ghosts within `width`, or particles that moved less than `width`).
+    /// Symmetric: r is `me`'s partner exactly when `me` is r's, so both sides
+    /// of every message expect it. Ascending.
+    pub fn partners(&self, me: usize, width: f64) -> Vec<usize> {
+        let (lo, hi) = (self.faces[me], self.faces[me + 1]);
+        (0..self.ranks())
+            .filter(|&r| r != me && self.faces[r] - width <= hi && lo - width <= self.faces[r + 1])
+            .collect()
+    }
+
     /// Work per rank if each bin's work goes to the owner of the bin's centre.
     pub fn work_per_rank(&self, histogram: &WorkHistogram) -> Vec<u64> {
         let mut work = vec![0u64; self.ranks()];

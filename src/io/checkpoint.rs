@@ -19,7 +19,7 @@
 
 use super::checksum;
 use super::columns::{self, Column, Unit, ID, INTERNAL_ENERGY, KIND, ORIGIN, POSITION, VELOCITY};
-use super::hdf5::{create_file, f64_attr, open, quoted, u64_attr, write_then_rename};
+use super::hdf5::{create_file, f64_attr, open_in, quoted, u64_attr, write_then_rename};
 use super::text;
 use crate::domain::Domain;
 use crate::particles::{Kind, Particles};
@@ -50,10 +50,13 @@ pub struct Clock {
     pub box_max: Vec<f64>,
 }
 
-/// A checkpoint read back: every particle (all ranks read all) and the clock.
+/// A checkpoint read back: this rank's id block of the particles (every
+/// particle in a serial domain), with their last accelerations and du/dt,
+/// the clock, and the file's particle count.
 pub struct Restart<const D: usize> {
     pub particles: Particles<D>,
     pub clock: Clock,
+    pub n_total: u64,
 }
 
 /// The particle mass.
@@ -186,17 +189,25 @@ pub(crate) fn clock_checksum(dimension: u64, clock: &Clock, fingerprint: &str) -
 }
 
 /// Read a checkpoint for a restart of the scene whose fingerprint is
-/// `fingerprint` (every rank reads the whole file). Every way a file can be
-/// wrong (not HDF5, cut short, unfinished, another scene or dimension,
-/// inconsistent shapes, a checksum that does not match) is one clear message.
-pub fn read_checkpoint<const D: usize>(path: &Path, fingerprint: &str) -> Result<Restart<D>, String> {
-    read::<D>(path, Some(fingerprint))
+/// `fingerprint`: each rank of `domain` reads its id block of the rows
+/// (collective hyperslab reads), and the particles then migrate to their
+/// slabs (`Simulation::new`). Every way a file can be wrong (not HDF5, cut
+/// short, unfinished, another scene or dimension, inconsistent shapes, a
+/// checksum that does not match) is one clear message, the same on every
+/// rank.
+pub fn read_checkpoint<const D: usize>(domain: &Domain, path: &Path, fingerprint: &str) -> Result<Restart<D>, String> {
+    read::<D>(domain, path, Some(fingerprint))
 }
 
 /// The checkpoint's dimension, after its format and `complete` mark were checked.
 pub(crate) fn open_checked(path: &Path) -> Result<(hdf5::File, u64, bool), String> {
+    open_checked_in(&Domain::serial(), path)
+}
+
+/// `open_checked`, the file opened on every rank of `domain` (`open_in`).
+fn open_checked_in(domain: &Domain, path: &Path) -> Result<(hdf5::File, u64, bool), String> {
     let here = path.display();
-    let file = open(path)?;
+    let file = open_in(domain, path)?;
     let format =
         text::read(&file, path, "format").map_err(|e| format!("{e}: not a dropmpi checkpoint (or a damaged one)"))?;
     let checksums = match format.as_str() {
@@ -222,14 +233,19 @@ pub(crate) fn open_checked(path: &Path) -> Result<(hdf5::File, u64, bool), Strin
     Ok((file, dimension, checksums))
 }
 
-/// Read and check a checkpoint; with a fingerprint, it must be that scene's.
-pub(crate) fn read<const D: usize>(path: &Path, fingerprint: Option<&str>) -> Result<Restart<D>, String> {
+/// Read and check a checkpoint, this rank's id block of it; with a
+/// fingerprint, it must be that scene's.
+pub(crate) fn read<const D: usize>(
+    domain: &Domain,
+    path: &Path,
+    fingerprint: Option<&str>,
+) -> Result<Restart<D>, String> {
     let here = path.display();
-    let (file, dimension, checksums) = open_checked(path)?;
+    let (file, dimension, checksums) = open_checked_in(domain, path)?;
     if dimension != D as u64 {
         return Err(format!("{here}: a {dimension}D checkpoint cannot restart a {D}D scene"));
     }
-    if !checksums {
+    if !checksums && domain.is_root() {
         log::warn!("{here}: an older checkpoint ('{FORMAT_1}') without checksums: its contents cannot be verified");
     }
     let stored = text::read(&file, path, "scene")?;
@@ -274,8 +290,8 @@ pub(crate) fn read<const D: usize>(path: &Path, fingerprint: Option<&str>) -> Re
             ));
         }
     }
-    let mut table = columns::read_table(&file, path, &COLUMNS, D, checksums)?;
-    let n = table.rows();
+    let mut table = columns::read_table_block(domain, &file, path, &COLUMNS, D, checksums)?;
+    let (n, first) = (table.rows(), table.block.start);
     let kind: Vec<u8> = table.take(&KIND);
     let origin: Vec<i32> = table.take(&ORIGIN);
     let mass: Vec<f64> = table.take(&MASS);
@@ -286,11 +302,19 @@ pub(crate) fn read<const D: usize>(path: &Path, fingerprint: Option<&str>) -> Re
     let energy_rate: Vec<f64> = table.take(&ENERGY_RATE);
     let vector = |v: &[f64], i: usize| SVector::<f64, D>::from_column_slice(&v[i * D..(i + 1) * D]);
     let mut particles = Particles::<D>::default();
+    let mut bad_kind = None;
     for i in 0..n {
-        let k = Kind::from_code(kind[i])
-            .ok_or_else(|| format!("{here}: particle {i} has kind {} ({})", kind[i], Kind::code_list()))?;
+        let Some(k) = Kind::from_code(kind[i]) else {
+            bad_kind = Some(format!(
+                "{here}: particle {} has kind {} ({})",
+                first + i,
+                kind[i],
+                Kind::code_list()
+            ));
+            break;
+        };
         particles.push(
-            i as u64,
+            (first + i) as u64,
             k,
             origin[i],
             mass[i],
@@ -301,7 +325,13 @@ pub(crate) fn read<const D: usize>(path: &Path, fingerprint: Option<&str>) -> Re
         particles.acceleration[i] = vector(&acceleration, i);
         particles.energy_rate[i] = energy_rate[i];
     }
-    Ok(Restart { particles, clock })
+    // The first bad kind of the lowest rank that found one: the lowest id.
+    domain.first_error(bad_kind.map_or(Ok(()), Err))?;
+    Ok(Restart {
+        particles,
+        clock,
+        n_total: table.n_total as u64,
+    })
 }
 
 #[cfg(test)]
@@ -333,7 +363,7 @@ mod tests {
     #[test]
     fn a_checkpoint_reads_back_every_column() {
         let (path, p) = three_particles("columns");
-        let back = read_checkpoint::<2>(&path, "dimension = 2\n");
+        let back = read_checkpoint::<2>(&Domain::serial(), &path, "dimension = 2\n");
         std::fs::remove_file(&path).unwrap();
         let back = back.unwrap();
         assert_eq!(back.clock.step, 7);
@@ -356,7 +386,7 @@ mod tests {
             let sum = checksum::partial(&codes, 0);
             ds.attr(checksum::ATTRIBUTE).unwrap().write_scalar(&sum).unwrap();
         }
-        let result = read_checkpoint::<2>(&path, "dimension = 2\n").map(|_| ());
+        let result = read_checkpoint::<2>(&Domain::serial(), &path, "dimension = 2\n").map(|_| ());
         std::fs::remove_file(&path).unwrap();
         assert_eq!(
             result,

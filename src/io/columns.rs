@@ -11,7 +11,7 @@
 //! or the file type's own push for a derived value).
 
 use super::checksum::Bits;
-use super::hdf5::{dataset, write_column};
+use super::hdf5::{dataset_rows, write_column, Block};
 use crate::domain::slabs::{id_block, id_block_owner};
 use crate::domain::Domain;
 use crate::particles::{Kind, Particles};
@@ -231,17 +231,6 @@ pub(crate) enum Values {
     F64(Vec<f64>),
 }
 
-impl Values {
-    fn len(&self) -> usize {
-        match self {
-            Values::U64(v) => v.len(),
-            Values::U8(v) => v.len(),
-            Values::I32(v) => v.len(),
-            Values::F64(v) => v.len(),
-        }
-    }
-}
-
 /// A Rust type of an `Element`. Records carry every value as an `f64`,
 /// exactly: an id as its bits (`f64::from_bits`), a `u8` or `i32` as the
 /// number itself.
@@ -383,8 +372,24 @@ pub(crate) fn write_table(domain: &Domain, group: &hdf5::Group, rows: &IdRows) -
         .collect()
 }
 
+/// This rank's id block of column `column` of a file, with its shape
+/// checked (N rows when `n` is given), and its checksum when `checked`
+/// (`hdf5::dataset_rows`; collective).
+pub(crate) fn read_column_block<T: Value>(
+    domain: &Domain,
+    file: &hdf5::File,
+    path: &Path,
+    column: &Column,
+    dimension: usize,
+    checked: bool,
+    n: Option<usize>,
+) -> Result<Block<T>, String> {
+    debug_assert_eq!(T::ELEMENT, column.element, "particles/{}", column.name);
+    dataset_rows::<T>(domain, file, path, column.name, column.width.get(dimension), checked, n)
+}
+
 /// Column `column` of a file, read whole with its shape checked, and its
-/// checksum when `checked` (`hdf5::dataset`).
+/// checksum when `checked`.
 pub(crate) fn read_column<T: Value>(
     file: &hdf5::File,
     path: &Path,
@@ -392,36 +397,41 @@ pub(crate) fn read_column<T: Value>(
     dimension: usize,
     checked: bool,
 ) -> Result<Vec<T>, String> {
-    debug_assert_eq!(T::ELEMENT, column.element, "particles/{}", column.name);
-    dataset::<T>(file, path, column.name, column.width.get(dimension), checked)
+    read_column_block(&Domain::serial(), file, path, column, dimension, checked, None).map(|b| b.values)
 }
 
 fn read_values(
+    domain: &Domain,
     file: &hdf5::File,
     path: &Path,
     column: &Column,
     dimension: usize,
     checked: bool,
+    n: usize,
 ) -> Result<Values, String> {
+    let n = Some(n);
     Ok(match column.element {
-        Element::U64 => Values::U64(read_column(file, path, column, dimension, checked)?),
-        Element::U8 => Values::U8(read_column(file, path, column, dimension, checked)?),
-        Element::I32 => Values::I32(read_column(file, path, column, dimension, checked)?),
-        Element::F64 => Values::F64(read_column(file, path, column, dimension, checked)?),
+        Element::U64 => Values::U64(read_column_block(domain, file, path, column, dimension, checked, n)?.values),
+        Element::U8 => Values::U8(read_column_block(domain, file, path, column, dimension, checked, n)?.values),
+        Element::I32 => Values::I32(read_column_block(domain, file, path, column, dimension, checked, n)?.values),
+        Element::F64 => Values::F64(read_column_block(domain, file, path, column, dimension, checked, n)?.values),
     })
 }
 
-/// Every column of a table, read from a file.
+/// The columns of a table read from a file: this rank's id block of rows.
 pub(crate) struct TableRead {
     table: &'static [Column],
     values: Vec<Option<Values>>,
-    rows: usize,
+    /// The rows (= ids) read.
+    pub block: std::ops::Range<usize>,
+    /// The file's row count.
+    pub n_total: usize,
 }
 
 impl TableRead {
-    /// The number of rows (particles).
+    /// The number of rows read (particles).
     pub fn rows(&self) -> usize {
-        self.rows
+        self.block.len()
     }
 
     /// The values of `column`, row-major, moved out (once per column).
@@ -438,10 +448,24 @@ impl TableRead {
     }
 }
 
-/// Read every column of `table` from a file, in table order: the ids must
-/// be 0..N in row order, every other column must have N rows. Every way a
-/// file can be wrong is one message.
+/// Read every column of `table` from a file, whole, in table order
+/// (`read_table_block` on one process).
 pub(crate) fn read_table(
+    file: &hdf5::File,
+    path: &Path,
+    table: &'static [Column],
+    dimension: usize,
+    checked: bool,
+) -> Result<TableRead, String> {
+    read_table_block(&Domain::serial(), file, path, table, dimension, checked)
+}
+
+/// Read this rank's id block (`id_block`) of every column of `table`, in
+/// table order, each with one collective hyperslab read: the ids must be
+/// 0..N in row order, every other column must have N rows. Every way a
+/// file can be wrong is one message, the same on every rank.
+pub(crate) fn read_table_block(
+    domain: &Domain,
     file: &hdf5::File,
     path: &Path,
     table: &'static [Column],
@@ -450,26 +474,24 @@ pub(crate) fn read_table(
 ) -> Result<TableRead, String> {
     let here = path.display();
     assert_eq!(table.first(), Some(&ID), "the first column of a table is the id");
-    let ids: Vec<u64> = read_column(file, path, &ID, dimension, checked)?;
-    let n = ids.len();
-    if ids.iter().enumerate().any(|(k, &id)| id != k as u64) {
-        return Err(format!("{here}: the ids are not 0..{n} in row order"));
-    }
-    let mut values = vec![Some(Values::U64(ids))];
+    let ids = read_column_block::<u64>(domain, file, path, &ID, dimension, checked, None)?;
+    let (n, block) = (ids.n_total, ids.rows.clone());
+    let in_order = ids.values.iter().zip(block.clone()).all(|(&id, k)| id == k as u64);
+    domain.first_error(if in_order {
+        Ok(())
+    } else {
+        Err(format!("{here}: the ids are not 0..{n} in row order"))
+    })?;
+    let mut values = vec![Some(Values::U64(ids.values))];
     for column in &table[1..] {
-        values.push(Some(read_values(file, path, column, dimension, checked)?));
+        values.push(Some(read_values(domain, file, path, column, dimension, checked, n)?));
     }
-    for (column, v) in table.iter().zip(&values).skip(1) {
-        let (len, per) = (v.as_ref().map_or(0, Values::len), column.width.get(dimension));
-        if len != n * per {
-            return Err(format!(
-                "{here}: dataset particles/{} has {} rows, the ids {n}",
-                column.name,
-                len / per
-            ));
-        }
-    }
-    Ok(TableRead { table, values, rows: n })
+    Ok(TableRead {
+        table,
+        values,
+        block,
+        n_total: n,
+    })
 }
 
 #[cfg(test)]

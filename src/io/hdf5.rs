@@ -6,6 +6,7 @@
 //! which datasets a file type holds is its column table (`columns.rs`).
 
 use super::checksum::{self, Bits};
+use crate::domain::slabs::id_block;
 use crate::domain::Domain;
 use ndarray::s;
 use std::path::Path;
@@ -84,11 +85,72 @@ fn write_rows<T: hdf5::H5Type>(
     width: usize,
     collective: bool,
 ) -> hdf5::Result<()> {
+    let rows = data.len() / width;
+    // SAFETY: the buffer holds rows x width elements of T.
+    unsafe {
+        transfer_rows::<T>(
+            ds,
+            offset,
+            rows,
+            width,
+            collective,
+            Transfer::Write(data.as_ptr().cast()),
+        )
+    }
+}
+
+/// Read rows `offset..offset + rows` of a dataset of `width` columns,
+/// collectively under MPI like `write_rows` (every rank calls it; a rank
+/// without rows selects nothing).
+fn read_rows<T: hdf5::H5Type>(
+    ds: &hdf5::Dataset,
+    offset: usize,
+    rows: usize,
+    width: usize,
+    collective: bool,
+) -> hdf5::Result<Vec<T>> {
+    let mut data: Vec<T> = Vec::with_capacity(rows * width);
+    // SAFETY: the buffer has room for rows x width elements of T, which
+    // H5Dread fills (T is a plain HDF5 type: any bits it writes are valid).
+    unsafe {
+        transfer_rows::<T>(
+            ds,
+            offset,
+            rows,
+            width,
+            collective,
+            Transfer::Read(data.as_mut_ptr().cast()),
+        )?;
+        data.set_len(rows * width);
+    }
+    Ok(data)
+}
+
+/// The direction of `transfer_rows` and its buffer.
+#[derive(Clone, Copy)]
+enum Transfer {
+    Write(*const std::ffi::c_void),
+    Read(*mut std::ffi::c_void),
+}
+
+/// Move rows `offset..offset + rows` of `width` columns between the file
+/// and a buffer (H5Dwrite or H5Dread), collectively when `collective`.
+///
+/// # Safety
+/// The buffer must hold (write) or have room for (read) rows x width
+/// elements of T; it is not touched when `rows` is 0.
+unsafe fn transfer_rows<T: hdf5::H5Type>(
+    ds: &hdf5::Dataset,
+    offset: usize,
+    rows: usize,
+    width: usize,
+    collective: bool,
+    buffer: Transfer,
+) -> hdf5::Result<()> {
     use hdf5::{Dataspace, Datatype, Selection};
-    use hdf5_sys::h5d::H5Dwrite;
+    use hdf5_sys::h5d::{H5Dread, H5Dwrite};
     use hdf5_sys::h5p::{H5FD_mpio_xfer_t, H5Pclose, H5Pcreate, H5Pset_dxpl_mpio, H5P_CLS_DATASET_XFER};
     use hdf5_sys::h5s::H5Sselect_none;
-    let rows = data.len() / width;
     let full = ds.space()?;
     let (file_space, memory_space) = if rows == 0 {
         let memory = Dataspace::try_new(1)?;
@@ -106,14 +168,10 @@ fn write_rows<T: hdf5::H5Type>(
         )
     };
     let memory_type = Datatype::from_type::<T>()?;
-    // One element even without rows, so the pointer is valid.
-    let buffer: *const T = if rows == 0 {
-        std::ptr::NonNull::dangling().as_ptr()
-    } else {
-        data.as_ptr()
-    };
-    // SAFETY: the ids come from live hdf5 objects; the buffer holds
-    // rows x width elements of T, matching the memory space (or none is read).
+    // Without rows nothing is selected: one dangling element keeps the pointer valid.
+    let dangling = std::ptr::NonNull::<T>::dangling().as_ptr().cast::<std::ffi::c_void>();
+    // SAFETY: the ids come from live hdf5 objects; the buffer matches the
+    // memory space (the caller's promise), or nothing is selected.
     // Under the hdf5 crate's lock, like its own calls: HDF5 is not
     // thread-safe, and two threads writing files at once (tests running
     // scenes in-process) crashed it.
@@ -126,20 +184,35 @@ fn write_rows<T: hdf5::H5Type>(
             H5Pclose(transfer);
             return Err(hdf5::Error::from("cannot request a collective MPI-IO transfer"));
         }
-        let status = H5Dwrite(
-            ds.id(),
-            memory_type.id(),
-            memory_space.id(),
-            file_space.id(),
-            transfer,
-            buffer.cast(),
-        );
+        let (m, f) = (memory_space.id(), file_space.id());
+        let status = match buffer {
+            Transfer::Write(b) => H5Dwrite(
+                ds.id(),
+                memory_type.id(),
+                m,
+                f,
+                transfer,
+                if rows == 0 { dangling } else { b },
+            ),
+            Transfer::Read(b) => H5Dread(
+                ds.id(),
+                memory_type.id(),
+                m,
+                f,
+                transfer,
+                if rows == 0 { dangling } else { b },
+            ),
+        };
         H5Pclose(transfer);
         Ok(status)
     })?;
     if status < 0 {
+        let verb = match buffer {
+            Transfer::Write(_) => "writing",
+            Transfer::Read(_) => "reading",
+        };
         return Err(hdf5::Error::from(format!(
-            "writing rows {offset}..{} of {} failed",
+            "{verb} rows {offset}..{} of {} failed",
             offset + rows,
             ds.name()
         )));
@@ -149,10 +222,27 @@ fn write_rows<T: hdf5::H5Type>(
 
 /// Open an HDF5 file for reading, with one clear message when it cannot be.
 pub(crate) fn open(path: &Path) -> Result<hdf5::File, String> {
+    open_in(&Domain::serial(), path)
+}
+
+/// Open an HDF5 file for reading on every rank of `domain`: collectively
+/// (MPI-IO) under MPI, so that `dataset_rows` can read each rank's block in
+/// one collective transfer. Every rank opens the same file and reaches the
+/// same verdict.
+pub(crate) fn open_in(domain: &Domain, path: &Path) -> Result<hdf5::File, String> {
+    use mpi::raw::AsRaw;
     if let Err(e) = std::fs::metadata(path) {
         return Err(format!("{}: cannot be read: {e}", path.display()));
     }
-    hdf5::File::open(path).map_err(|e| {
+    let comm = domain.communicator().map(|c| c.as_raw());
+    let mut builder = hdf5::FileBuilder::new();
+    builder.with_fapl(|p| {
+        if let Some(raw) = comm {
+            p.mpio(raw, None);
+        }
+        p
+    });
+    builder.open(path).map_err(|e| {
         format!(
             "{}: cannot be read as an HDF5 file (missing, cut short or not a dropmpi file): {e}",
             path.display()
@@ -185,16 +275,34 @@ pub(crate) fn f64_attr(file: &hdf5::File, path: &Path, name: &str) -> Result<f64
         .map_err(|e| format!("{}: attribute '{name}': {e}", path.display()))
 }
 
-/// Dataset `particles/NAME` of `width` columns (1: a plain column), read
-/// whole, its checksum checked when `checked`.
-pub(crate) fn dataset<T: hdf5::H5Type + Bits>(
+/// A rank's block of a dataset's rows.
+pub(crate) struct Block<T> {
+    pub values: Vec<T>,
+    /// The rows read: this rank's id block (`id_block`) of the dataset's N.
+    pub rows: std::ops::Range<usize>,
+    /// N, the dataset's row count.
+    pub n_total: usize,
+}
+
+/// This rank's id block (`id_block`) of the N rows of dataset
+/// `particles/NAME` (of `width` columns), read collectively under MPI
+/// (`open_in`); N must be `n_expected` when given. Its checksum
+/// is checked when `checked`: every rank sums the terms of its rows and the
+/// partial sums are added over the ranks (`checksum.rs`), so the whole
+/// dataset is checked though nobody reads it whole. Every rank calls this
+/// and every rank returns the same verdict.
+pub(crate) fn dataset_rows<T: hdf5::H5Type + Bits>(
+    domain: &Domain,
     file: &hdf5::File,
     path: &Path,
     name: &str,
     width: usize,
     checked: bool,
-) -> Result<Vec<T>, String> {
+    n_expected: Option<usize>,
+) -> Result<Block<T>, String> {
     let here = path.display();
+    // The shape and the attributes are the same file's on every rank: the
+    // same verdict everywhere, before any collective call.
     let ds = file
         .dataset(&format!("particles/{name}"))
         .map_err(|e| format!("{here}: dataset particles/{name}: {e}"))?;
@@ -220,20 +328,35 @@ pub(crate) fn dataset<T: hdf5::H5Type + Bits>(
             "{here}: dataset particles/{name} has shape {shape:?}, more data than the file's {file_len} bytes"
         ));
     }
-    let values = ds
-        .read_raw::<T>()
-        .map_err(|e| format!("{here}: dataset particles/{name} cannot be read (cut short?): {e}"))?;
-    if checked {
-        let stored = ds
-            .attr(checksum::ATTRIBUTE)
-            .and_then(|a| a.read_scalar::<u64>())
-            .map_err(|e| format!("{here}: dataset particles/{name}: no readable checksum: {e}"))?;
-        let computed = checksum::partial(&values, 0);
+    let stored = if checked {
+        Some(
+            ds.attr(checksum::ATTRIBUTE)
+                .and_then(|a| a.read_scalar::<u64>())
+                .map_err(|e| format!("{here}: dataset particles/{name}: no readable checksum: {e}"))?,
+        )
+    } else {
+        None
+    };
+    let n = shape[0];
+    if let Some(e) = n_expected.filter(|&e| e != n) {
+        return Err(format!("{here}: dataset particles/{name} has {n} rows, the ids {e}"));
+    }
+    let block = id_block(n as u64, domain.size as usize, domain.rank as usize);
+    let rows = block.start as usize..block.end as usize;
+    let read = read_rows::<T>(&ds, rows.start, rows.len(), width, domain.communicator().is_some())
+        .map_err(|e| format!("{here}: dataset particles/{name} cannot be read (cut short?): {e}"));
+    let values = domain.first_error(read)?;
+    if let Some(stored) = stored {
+        let computed = domain.global_sum_u64(checksum::partial(&values, (rows.start * width) as u64));
         if stored != computed {
             return Err(format!(
                 "{here}: dataset particles/{name} does not match its checksum (stored {stored:016x}, computed {computed:016x}): the file is damaged"
             ));
         }
     }
-    Ok(values)
+    Ok(Block {
+        values,
+        rows,
+        n_total: n,
+    })
 }

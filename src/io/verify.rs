@@ -27,8 +27,10 @@ pub fn verify_file(path: &Path) -> Result<String, String> {
             ));
         }
         let (n, step) = match dimension {
-            2 => checkpoint::read::<2>(path, None).map(|r| (r.particles.len(), r.clock.step))?,
-            _ => checkpoint::read::<3>(path, None).map(|r| (r.particles.len(), r.clock.step))?,
+            2 => checkpoint::read::<2>(&crate::domain::Domain::serial(), path, None)
+                .map(|r| (r.particles.len(), r.clock.step))?,
+            _ => checkpoint::read::<3>(&crate::domain::Domain::serial(), path, None)
+                .map(|r| (r.particles.len(), r.clock.step))?,
         };
         return Ok(format!("checkpoint, {n} particles, step {step}"));
     }

@@ -116,6 +116,7 @@ impl Progress {
         let busy_imbalance =
             busy.iter().cloned().fold(0.0, f64::max) / (busy.iter().sum::<f64>() / busy.len() as f64).max(1e-12);
         let excluded = domain.global_sum_u64(sim.excluded);
+        let partners = domain.global_max(sim.decomposition.partners().len() as f64);
         if !domain.is_root() {
             return;
         }
@@ -131,6 +132,15 @@ impl Progress {
             sim.rebuilds,
             sim.step
         );
+        if domain.size > 1 {
+            let d = &sim.decomposition;
+            log::info!(
+                "exchanges: {}; halo partners per rank at most {partners}; migrations {} to the partners, {} all-to-all",
+                d.mode.name(),
+                d.migrations_to_partners,
+                d.migrations_to_all
+            );
+        }
         log::info!(
             "final state: kinetic energy {:.6e}, total energy {:.6e}, max density {:.4}, spread {:.3}, apex {:.3}, {} fluid particles ({excluded} excluded in this run)",
             last.kinetic_energy,

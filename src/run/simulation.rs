@@ -6,7 +6,7 @@
 
 use super::progress::PassTimers;
 use super::schedule::Requests;
-use crate::domain::exchange::Decomposition;
+use crate::domain::exchange::{Decomposition, ExchangeMode};
 use crate::domain::slabs::{imbalance, Slabs, WorkHistogram};
 use crate::domain::Domain;
 use crate::integrate;
@@ -91,6 +91,7 @@ pub struct Layout {
     pub rebalance_every: u64,
     /// Threads per rank for the neighbour build and the passes.
     pub threads: usize,
+    pub exchange: ExchangeMode,
 }
 
 impl Layout {
@@ -101,6 +102,7 @@ impl Layout {
             skin: d.skin,
             rebalance_every: d.rebalance_every,
             threads: d.threads,
+            exchange: d.exchange,
         }
     }
 
@@ -111,6 +113,7 @@ impl Layout {
             skin: 0.0,
             rebalance_every: 0,
             threads: 1,
+            exchange: ExchangeMode::default(),
         }
     }
 }
@@ -175,7 +178,10 @@ pub struct Simulation<'d, const D: usize> {
 
 impl<'d, const D: usize> Simulation<'d, D> {
     /// Set up and evaluate the forces of the initial state. Every rank passes
-    /// the same (whole) particle set; each keeps the particles of its slab.
+    /// a part of the particles, the parts disjoint and together all of them
+    /// (any split gives the same bits: the faces come from summed counts and
+    /// every rank stores its particles in cell order); the first migration
+    /// sends each particle to the rank of its slab.
     pub fn new(
         physics: Physics<D>,
         mut particles: Particles<D>,
@@ -191,24 +197,23 @@ impl<'d, const D: usize> Simulation<'d, D> {
         );
         let halo_width = physics.cutoffs().max() + layout.skin;
         let bounds = limits.bounds;
-        // First faces: equal particle counts (every rank holds all particles,
-        // so every rank computes the same faces without communication).
+        // First faces: equal particle counts, from the histogram of every
+        // rank's part summed over the ranks (integer counts: the same faces
+        // whichever rank holds which particles). The first migration then
+        // sends every particle to its slab.
         let mut counts = WorkHistogram::for_faces(bounds.min[layout.axis], bounds.max[layout.axis], halo_width);
         for x in &particles.position {
             counts.add(x[layout.axis], 1);
         }
         let slabs = if domain.size > 1 {
-            counts.balanced_slabs(layout.axis, domain.size as usize)
+            let global = WorkHistogram {
+                work: domain.global_sum_u64_vec(&counts.work),
+                ..counts
+            };
+            global.balanced_slabs(layout.axis, domain.size as usize)
         } else {
             Slabs::single(layout.axis)
         };
-        let me = domain.rank as usize;
-        let keep: Vec<bool> = particles
-            .position
-            .iter()
-            .map(|x| slabs.owner(x[layout.axis]) == me)
-            .collect();
-        particles.retain_owned(&keep);
         let fields_after_density = physics.fields_after_density();
         let fields_after_heat_flux = physics.fields_after_heat_flux();
         let mut sim = Self {
@@ -226,7 +231,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             dt: time_control.dt,
             pairs_visited: 0,
             timers: PassTimers::default(),
-            decomposition: Decomposition::new(slabs, halo_width),
+            decomposition: Decomposition::new(slabs, halo_width, layout.exchange),
             layout,
             fields_after_density,
             fields_after_heat_flux,

@@ -1,11 +1,12 @@
-//! Prepare a run: the physics, the initial particles (from `setup/`, or every
-//! particle of a checkpoint), the domain box, the simulation on this rank's
-//! slab, energy mode's initial u, the restart's patches, and the first state
+//! Prepare a run: the physics, the initial particles (from `setup/`, or this
+//! rank's id block of a checkpoint), the domain box, the simulation on this
+//! rank's slab, energy mode's initial u, the restart's patches, and the first state
 //! check. Nothing is written here.
 
 use super::output::scene_fingerprint;
 use super::simulation::{Layout, Limits, Simulation, TimeControl};
 use super::{health, RunError};
+use crate::domain::slabs::id_block;
 use crate::domain::Domain;
 use crate::io::checkpoint::{self, Restart};
 use crate::physics::Physics;
@@ -31,11 +32,11 @@ pub fn prepare<'d, const D: usize>(
     restart_from: Option<&Path>,
 ) -> Result<Start<'d, D>, RunError> {
     let scene = &setup.scene;
-    // A restart reads its checkpoint on every rank; every rank reaches the
-    // same verdict on the same file, so the message is the same everywhere.
+    // A restart reads its id block of the checkpoint on every rank; every
+    // rank reaches the same verdict, so the message is the same everywhere.
     let restart = match restart_from {
         Some(path) => Some(
-            checkpoint::read_checkpoint::<D>(path, &scene_fingerprint(scene)).map_err(|m| {
+            checkpoint::read_checkpoint::<D>(domain, path, &scene_fingerprint(scene)).map_err(|m| {
                 RunError::Scene(SceneError::new(
                     "--restart",
                     &m,
@@ -49,9 +50,9 @@ pub fn prepare<'d, const D: usize>(
     if domain.is_root() {
         log_configuration(setup, &physics, domain);
     }
-    // Every rank builds the same initial state (or reads the same
-    // checkpoint); Simulation::new keeps its slab.
-    let all = match &restart {
+    // This rank's part of the particles: its id block of the checkpoint, or
+    // of the initial state, which every rank builds (and relaxes together).
+    let (part, bounds, n_total) = match &restart {
         Some(r) => {
             if domain.is_root() {
                 log::info!(
@@ -59,38 +60,44 @@ pub fn prepare<'d, const D: usize>(
                     restart_from.map(|p| p.display().to_string()).unwrap_or_default(),
                     r.clock.step,
                     r.clock.time,
-                    r.particles.len()
+                    r.n_total
                 );
             }
-            r.particles.clone()
+            // The box (and with it the cell grid's anchor) of the original run.
+            let bounds = Bounds::new(
+                SVector::from_column_slice(&r.clock.box_min),
+                SVector::from_column_slice(&r.clock.box_max),
+            );
+            (r.particles.clone(), bounds, r.n_total)
         }
-        None => initial_particles::<D>(setup, &physics, domain).map_err(RunError::Scene)?,
-    };
-    let bounds = match (&restart, &scene.domain) {
-        // The box (and with it the cell grid's anchor) of the original run.
-        (Some(r), _) => Bounds::new(
-            SVector::from_column_slice(&r.clock.box_min),
-            SVector::from_column_slice(&r.clock.box_max),
-        ),
-        (None, Some(b)) => Bounds::new(
-            SVector::from_iterator(b.min.iter().copied()),
-            SVector::from_iterator(b.max.iter().copied()),
-        ),
-        (None, None) => {
-            // A plane wall has no particles: its footprint enters the box as the
-            // particle wall's particles do.
-            let mut points = all.position.clone();
-            if let Some(w) = &scene.wall {
-                points.extend(crate::scene::wall::plane_wall_corners::<D>(w));
-            }
-            Bounds::around(&points).for_scene_without_domain(physics.cutoffs().max())
+        None => {
+            let mut all = initial_particles::<D>(setup, &physics, domain).map_err(RunError::Scene)?;
+            let bounds = match &scene.domain {
+                Some(b) => Bounds::new(
+                    SVector::from_iterator(b.min.iter().copied()),
+                    SVector::from_iterator(b.max.iter().copied()),
+                ),
+                None => {
+                    // A plane wall has no particles: its footprint enters the box as the
+                    // particle wall's particles do.
+                    let mut points = all.position.clone();
+                    if let Some(w) = &scene.wall {
+                        points.extend(crate::scene::wall::plane_wall_corners::<D>(w));
+                    }
+                    Bounds::around(&points).for_scene_without_domain(physics.cutoffs().max())
+                }
+            };
+            let n_total = all.len() as u64;
+            let block = id_block(n_total, domain.size as usize, domain.rank as usize);
+            let keep: Vec<bool> = all.id.iter().map(|id| block.contains(id)).collect();
+            all.retain_owned(&keep);
+            (all, bounds, n_total)
         }
     };
-    let n_total = all.len() as u64;
-    let n_fluid = (0..all.len()).filter(|&i| all.is_fluid(i)).count() as u64;
+    let n_fluid = domain.global_sum_u64((0..part.len()).filter(|&i| part.is_fluid(i)).count() as u64);
     let mut sim = Simulation::new(
         physics,
-        all,
+        part,
         domain,
         Limits::from_scene(scene, bounds),
         TimeControl::from_scene(scene),
@@ -142,13 +149,43 @@ fn set_initial_internal_energy<const D: usize>(sim: &mut Simulation<D>, temperat
 /// The first kick of a restart uses the checkpoint's forces, not the ones
 /// just evaluated with lists built here (their order differs from the
 /// original run's, and so may the last bits); the clock is the checkpoint's.
+/// Each rank read an id block of the checkpoint and the particles have
+/// migrated since: each block's forces go to the rank whose slab holds the
+/// particle's position (which the set-up did not change), one exchange.
 fn restore_clock_and_forces<const D: usize>(sim: &mut Simulation<D>, r: &Restart<D>) {
-    let p = &mut sim.particles;
-    for i in 0..p.n_owned {
-        let k = p.id[i] as usize;
-        p.acceleration[i] = r.particles.acceleration[k];
-        p.energy_rate[i] = r.particles.energy_rate[k];
+    let record = 2 + D;
+    let slabs = &sim.decomposition.slabs;
+    let me = sim.domain.rank as usize;
+    let mut out = vec![Vec::new(); sim.domain.size as usize];
+    let mut local = Vec::new();
+    let read = &r.particles;
+    for k in 0..read.len() {
+        let owner = slabs.owner(read.position[k][slabs.axis]);
+        let rec = if owner == me { &mut local } else { &mut out[owner] };
+        rec.push(f64::from_bits(read.id[k]));
+        rec.extend_from_slice(read.acceleration[k].as_slice());
+        rec.push(read.energy_rate[k]);
     }
+    let mut arrived = sim.domain.exchange(&out, None);
+    arrived.extend_from_slice(&local);
+    let p = &mut sim.particles;
+    let mut row_of: Vec<(u64, usize)> = (0..p.n_owned).map(|i| (p.id[i], i)).collect();
+    row_of.sort_unstable();
+    let mut restored = 0usize;
+    for rec in arrived.chunks_exact(record) {
+        let id = rec[0].to_bits();
+        let i = row_of
+            .binary_search_by_key(&id, |&(id, _)| id)
+            .map(|k| row_of[k].1)
+            .expect("a restored particle is owned by the rank of its slab");
+        p.acceleration[i] = SVector::from_column_slice(&rec[1..=D]);
+        p.energy_rate[i] = rec[1 + D];
+        restored += 1;
+    }
+    assert_eq!(
+        restored, p.n_owned,
+        "every owned particle gets its checkpoint forces once"
+    );
     sim.time = r.clock.time;
     sim.step = r.clock.step;
 }
@@ -163,11 +200,13 @@ fn log_configuration<const D: usize>(setup: &Setup, physics: &Physics<D>, domain
     );
     let dec = &scene.decomposition;
     log::info!(
-        "decomposition: {} slab(s) across {:?}, faces rebalanced every {} steps, neighbour-list skin {}",
+        "decomposition: {} slab(s) across {:?}, faces rebalanced every {} steps, neighbour-list skin {}, {} thread(s) per rank, exchanges {}",
         domain.size,
         dec.split_axis,
         dec.rebalance_every,
-        dec.skin
+        dec.skin,
+        dec.threads,
+        dec.exchange.name()
     );
     log::info!(
         "mode: {}; liquid density at T0 = {:.4}; {} kernel, h = {}, H = {}",

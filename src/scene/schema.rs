@@ -2,6 +2,7 @@
 //! a function here and is listed in docs/user-guide.md. `scene.toml` in the
 //! output directory is this struct serialised after defaults are filled in.
 
+use crate::domain::exchange::ExchangeMode;
 use crate::kernel::KernelShape;
 use serde::{Deserialize, Serialize};
 
@@ -279,6 +280,12 @@ pub struct Decomposition {
     /// gives the same bits.
     #[serde(default = "default_threads")]
     pub threads: usize,
+    /// How ghosts and migrating particles travel: "partners" (default: point
+    /// to point with the ranks whose slabs are within the halo width) or
+    /// "all_to_all" (one all-to-all over every rank each time). The same
+    /// bits either way.
+    #[serde(default)]
+    pub exchange: ExchangeMode,
 }
 
 /// `[checkpoint]`: when to write `checkpoint.h5` in the output directory
@@ -305,6 +312,7 @@ impl Default for Decomposition {
             rebalance_every: default_rebalance_every(),
             skin: default_skin(),
             threads: default_threads(),
+            exchange: ExchangeMode::default(),
         }
     }
 }

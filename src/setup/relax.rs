@@ -4,6 +4,7 @@
 //! by everything that enters the relaxation, and read back bit for bit by
 //! later runs (parameter scans, the test suite).
 
+use crate::domain::slabs::id_block;
 use crate::domain::Domain;
 use crate::io::checksum;
 use crate::io::provenance::{COMMIT, VERSION};
@@ -76,9 +77,12 @@ pub fn relax_drop<const D: usize>(
     vacuum.thermostat = Some(Thermostat {
         temperature: scene.material.temperature,
     });
+    // Every rank has the lattice; each passes its id block (a disjoint part).
+    let block = id_block(points.len() as u64, domain.size as usize, domain.rank as usize);
     let mut p = Particles::<D>::default();
-    for (k, x) in points.iter().enumerate() {
-        p.push(k as u64, Kind::Fluid, 0, scene.material.mass, *x, SVector::zeros(), 0.0);
+    for k in block {
+        let x = points[k as usize];
+        p.push(k, Kind::Fluid, 0, scene.material.mass, x, SVector::zeros(), 0.0);
     }
     let limits = Limits {
         bounds: Bounds::around(&points).for_relaxation(physics.cutoffs().max()),
@@ -162,10 +166,12 @@ pub fn relaxation_key(scene: &Scene, drop: &Drop, relax: &Relax, rho_liquid: f64
         }
     }
     if let Some(toml::Value::Table(v)) = table.get("decomposition") {
-        // Not the thread count: a relaxed drop made on any number of threads
-        // has the same bits (docs/parallel.md), so it serves them all.
+        // Not the thread count or the exchange mode: a relaxed drop made
+        // with any of them has the same bits (docs/parallel.md), so it
+        // serves them all.
         let mut layout = v.clone();
         layout.remove("threads");
+        layout.remove("exchange");
         key.insert("decomposition".into(), layout.into());
     }
     let mut lattice = toml::Table::new();

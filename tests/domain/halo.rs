@@ -4,7 +4,7 @@
 //! ghost reaches past an empty slab, a zero width sends nothing, and one
 //! rank has no one to send to.
 
-use dropmpi::domain::exchange::{halo_plan, Decomposition};
+use dropmpi::domain::exchange::{halo_plan, Decomposition, ExchangeMode};
 use dropmpi::domain::slabs::Slabs;
 
 #[test]
@@ -31,6 +31,49 @@ fn a_ghost_reaches_past_an_empty_slab() {
     assert_eq!(plan, vec![vec![], vec![0], vec![0], vec![0], vec![]]);
 }
 
+/// The partners of a rank are symmetric and cover its halo plan: every
+/// rank a ghost goes to, and every owner of a position less than the halo
+/// width outside the slab (a particle that moved between rebuilds), is a
+/// partner; far slabs are not.
+#[test]
+fn partners_are_symmetric_and_cover_the_halo_plan() {
+    // Slabs 1 and 2 thinner than the width, 3 empty, 4 and 5 wide.
+    let s = Slabs::from_inner_faces(0, &[0.0, 1.0, 2.0, 2.0, 10.0, 30.0]);
+    let width = 2.5;
+    let ranks = s.ranks();
+    for me in 0..ranks {
+        let partners = s.partners(me, width);
+        assert!(!partners.contains(&me));
+        for r in 0..ranks {
+            assert_eq!(
+                partners.contains(&r),
+                s.partners(r, width).contains(&me),
+                "{me} and {r}"
+            );
+        }
+        let (lo, hi) = (s.faces[me].max(-40.0), s.faces[me + 1].min(40.0));
+        let xs: Vec<f64> = (0..=400)
+            .map(|k| lo + (hi - lo) * k as f64 / 400.0)
+            .filter(|&x| x < hi)
+            .collect();
+        for (r, list) in halo_plan(&s, me, width, &xs).iter().enumerate() {
+            assert!(
+                list.is_empty() || partners.contains(&r),
+                "rank {me} sends ghosts to {r}"
+            );
+        }
+        for &x in &xs {
+            for moved in [x - 0.99 * width, x + 0.99 * width] {
+                let owner = s.owner(moved);
+                assert!(owner == me || partners.contains(&owner), "{x} -> {moved}: rank {owner}");
+            }
+        }
+    }
+    assert_eq!(s.partners(0, width), vec![1, 2, 3, 4]);
+    assert_eq!(s.partners(4, width), vec![0, 1, 2, 3, 5]);
+    assert_eq!(s.partners(5, width), vec![4, 6]);
+}
+
 #[test]
 fn zero_width_and_one_rank_send_nothing() {
     let s = Slabs::from_inner_faces(0, &[0.0, 10.0]);
@@ -39,6 +82,6 @@ fn zero_width_and_one_rank_send_nothing() {
     let one = Slabs::single(0);
     assert_eq!(halo_plan(&one, 0, 5.0, &[-1e9, 0.0, 1e9]), vec![Vec::<u32>::new()]);
     // A fresh decomposition holds no ghosts and sends none.
-    let d = Decomposition::new(s, 5.0);
+    let d = Decomposition::new(s, 5.0, ExchangeMode::Partners);
     assert_eq!((d.ghost_count(), d.sent_count(), d.halo_width), (0, 0, 5.0));
 }

@@ -222,6 +222,114 @@ fn bad_checkpoints_are_refused_with_a_clear_error() {
     }
 }
 
+/// A distributed restart reads each rank's id block and checks the whole
+/// file all the same: damage in the last rows (rank 1's block on 2 ranks)
+/// is refused on every rank with one line, a flipped value by the dataset's
+/// checksum (partial sums added over the ranks), a kind code outside the
+/// table (checksum made to match) by its particle's id.
+#[test]
+fn a_distributed_restart_refuses_damage_in_any_ranks_block() {
+    let dir = scratch("bad-block");
+    let good = first_part(1).join("checkpoint.h5");
+    let n = support::Snapshot::open(&good).column::<u64>("id").len();
+    let flipped = dir.join("flipped.h5");
+    std::fs::copy(&good, &flipped).unwrap();
+    {
+        let file = hdf5::File::open_rw(&flipped).unwrap();
+        let ds = file.dataset("particles/position").unwrap();
+        let mut x: Vec<f64> = ds.read_raw().unwrap();
+        let last = x.len() - 1;
+        x[last] = f64::from_bits(x[last].to_bits() ^ 1);
+        ds.write_raw(&x).unwrap();
+    }
+    let bad_kind = dir.join("kind.h5");
+    std::fs::copy(&good, &bad_kind).unwrap();
+    {
+        let file = hdf5::File::open_rw(&bad_kind).unwrap();
+        let ds = file.dataset("particles/kind").unwrap();
+        let mut kinds: Vec<u8> = ds.read_raw().unwrap();
+        kinds[n - 1] = 7;
+        ds.write_raw(&kinds).unwrap();
+        let sum = dropmpi::io::checksum::partial(&kinds, 0);
+        ds.attr(dropmpi::io::checksum::ATTRIBUTE)
+            .unwrap()
+            .write_scalar(&sum)
+            .unwrap();
+    }
+    let cases: [(&Path, String); 2] = [
+        (
+            &flipped,
+            "dataset particles/position does not match its checksum".into(),
+        ),
+        (&bad_kind, format!("particle {} has kind 7", n - 1)),
+    ];
+    for (k, (file, expected)) in cases.iter().enumerate() {
+        let target = dir.join(format!("restart{k}"));
+        let stderr = run_expecting(
+            2,
+            &scene("coalescence.toml"),
+            &with(COALESCENCE, &["run.steps=300"]),
+            &target,
+            &["--restart", &file.display().to_string()],
+            2,
+        );
+        assert!(stderr.contains(expected.as_str()), "expected '{expected}' in: {stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
+        assert!(!target.exists(), "nothing is written for a refused restart");
+    }
+}
+
+/// A chain of distributed restarts across rank and thread counts: 2 ranks
+/// x 2 threads to the first checkpoint, restarted on 1 rank x 3 threads to
+/// the second, restarted on 3 ranks to the end: the bits of 1 rank straight
+/// through.
+#[test]
+fn restarts_chain_2_then_1_then_3_ranks_with_threads() {
+    let dir = scratch("chain");
+    let straight = dir.join("straight");
+    run_expecting(
+        1,
+        &scene("coalescence.toml"),
+        &with(COALESCENCE, &["run.steps=300"]),
+        &straight,
+        &[],
+        0,
+    );
+    let out = dir.join("chain");
+    run_expecting(
+        2,
+        &scene("coalescence.toml"),
+        &with(COALESCENCE, &["run.steps=150"]),
+        &out,
+        &["--threads", "2"],
+        0,
+    );
+    let first = checkpoint_step(&out);
+    let ckpt = out.join("checkpoint.h5").display().to_string();
+    run_expecting(
+        1,
+        &scene("coalescence.toml"),
+        &with(COALESCENCE, &["run.steps=250"]),
+        &out,
+        &["--restart", &ckpt, "--threads", "3"],
+        0,
+    );
+    let second = checkpoint_step(&out);
+    assert!(
+        first < 150 && (200..250).contains(&second),
+        "checkpoints at steps {first} and {second}"
+    );
+    run_expecting(
+        3,
+        &scene("coalescence.toml"),
+        &with(COALESCENCE, &["run.steps=300"]),
+        &out,
+        &["--restart", &ckpt],
+        0,
+    );
+    assert_same_end(&straight, &out, first, "2 ranks x 2 threads, then 1 x 3, then 3 x 1");
+}
+
 /// A run whose particles were excluded (`domain.escape = "exclude"`: frozen
 /// outside the box) restarts: the excluded particles are not "starting
 /// outside the domain box" (a restart used to be refused with that error).

@@ -179,6 +179,48 @@ fn rebalancing_with_a_drop_crossing_every_slab_keeps_the_contract() {
     }
 }
 
+/// Exchanges go point to point to the halo partners (the default), and a
+/// migration after the faces moved takes the all-to-all when it must;
+/// `decomposition.exchange = "all_to_all"` uses it always. Both keep the
+/// bits, on the formation run whose faces move every 10 steps across a
+/// drop that crosses every slab.
+#[test]
+fn partner_and_all_to_all_exchanges_give_the_same_bits() {
+    let report = &formation(4).1;
+    let line = report
+        .lines()
+        .find(|l| l.contains("exchanges: partners"))
+        .unwrap_or_else(|| panic!("no exchange line: {report}"));
+    let count = |what: &str| -> u64 {
+        line.split(what)
+            .next()
+            .unwrap()
+            .rsplit(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    // A migration every step (no skin): to the partners, but the first
+    // (from the id blocks the set-up hands in) goes to any rank.
+    let (to_partners, to_all) = (count(" to the partners"), count(" all-to-all"));
+    assert!(
+        to_partners >= 290 && to_all >= 1 && to_partners + to_all >= 300,
+        "{line}"
+    );
+    let dir = scratch("all-to-all");
+    let out = dir.join("n4");
+    let sets: Vec<&str> = FORMATION
+        .iter()
+        .copied()
+        .chain(["decomposition.exchange=\"all_to_all\""])
+        .collect();
+    let mut cmd = support::command(4, &scene("formation.toml"), &sets, &out, &[]);
+    let all = support::assert_success(&support::output(cmd.env("RUST_LOG", "info")));
+    assert!(all.contains("migrations 0 to the partners"), "{all}");
+    assert_identical(&formation(1).0, &out, "formation, 1 rank vs 4 ranks all-to-all");
+}
+
 /// Without a skin the list is rebuilt and the particles migrate every step;
 /// the contract holds there too.
 #[test]
