@@ -256,6 +256,18 @@ impl<const D: usize> Particles<D> {
         }
     }
 
+    /// The mass of every particle, owned and ghosts, when they all have the
+    /// same (the scenes' case: one material mass); None otherwise. O(N),
+    /// once per pass: a pair loop then uses the number instead of loading
+    /// it per pair.
+    pub fn uniform_mass(&self) -> Option<f64> {
+        let first = *self.mass.first()?;
+        self.mass
+            .iter()
+            .all(|&m| m.to_bits() == first.to_bits())
+            .then_some(first)
+    }
+
     /// Drop every ghost: only the owned particles remain.
     pub fn drop_ghosts(&mut self) {
         let n = self.n_owned;

@@ -71,15 +71,46 @@ impl RowBlocks {
 /// `row(i)` for every row of `blocks`, in row order: block k on thread k
 /// (block 0 on the calling thread). A panic in a thread is raised again here.
 pub fn map_rows<T: Send>(blocks: &RowBlocks, row: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    let n = blocks.rows();
     if blocks.threads() == 1 {
-        return (0..blocks.rows()).map(row).collect();
+        return (0..n).map(row).collect();
     }
-    let parts = map_blocks(blocks, |b| b.map(&row).collect::<Vec<T>>());
-    let mut out = Vec::with_capacity(blocks.rows());
-    for part in parts {
-        out.extend(part);
+    // Each thread writes its block's rows straight into the result: no
+    // per-block vectors to concatenate (a copy of every row of every pass).
+    let mut out: Vec<T> = Vec::with_capacity(n);
+    let mut spare = &mut out.spare_capacity_mut()[..n];
+    let mut parts = Vec::with_capacity(blocks.threads());
+    for b in blocks.blocks() {
+        let (part, rest) = spare.split_at_mut(b.len());
+        parts.push((b.clone(), part));
+        spare = rest;
     }
+    let row = &row;
+    std::thread::scope(|scope| {
+        let mut parts = parts.into_iter();
+        let (first, first_part) = parts.next().expect("at least one block");
+        let handles: Vec<_> = parts
+            .map(|(b, part)| scope.spawn(move || fill_rows(b, part, row)))
+            .collect();
+        fill_rows(first, first_part, row);
+        for handle in handles {
+            if let Err(panic) = handle.join() {
+                std::panic::resume_unwind(panic);
+            }
+        }
+    });
+    // SAFETY: the blocks partition 0..n in order (`RowBlocks`), and every
+    // block's slots were written above (a panic never gets here).
+    unsafe { out.set_len(n) };
     out
+}
+
+/// `row(i)` into the slots of block `rows`.
+fn fill_rows<T>(rows: Range<usize>, slots: &mut [std::mem::MaybeUninit<T>], row: &impl Fn(usize) -> T) {
+    debug_assert_eq!(rows.len(), slots.len());
+    for (slot, i) in slots.iter_mut().zip(rows) {
+        slot.write(row(i));
+    }
 }
 
 /// `work(block)` for every block, each on its own thread (block 0 on the

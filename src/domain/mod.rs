@@ -33,6 +33,8 @@ fn displacements(counts: &[Count]) -> Vec<Count> {
 /// exchanges in the same sequence and MPI keeps messages of one source and
 /// tag in order, so one tag serves them all.
 const PARTNER_TAG: mpi::Tag = 17;
+/// The tag of `in_rank_order`'s chain.
+const CHAIN_TAG: mpi::Tag = 18;
 
 /// The process group a run lives in.
 pub struct Domain {
@@ -280,6 +282,39 @@ impl Domain {
     /// `exchange_with_counts` without the counts.
     pub fn exchange(&self, out: &[Vec<f64>], expected: Option<&[usize]>) -> Vec<f64> {
         self.exchange_with_counts(out, expected).0
+    }
+
+    /// `step(carry)` on every rank in rank order, each rank starting from
+    /// the previous rank's result (rank 0 from `first`); the last rank's
+    /// result, on every rank. A sum over id blocks made this way adds its
+    /// terms in the order one process would: the same bits on any rank
+    /// count. `step` must keep the length. One message per rank in a chain:
+    /// for the start-up, not for every step.
+    pub fn in_rank_order(&self, first: Vec<f64>, step: impl FnOnce(&mut Vec<f64>)) -> Vec<f64> {
+        let mut carry = first;
+        let Some(w) = &self.world else {
+            step(&mut carry);
+            return carry;
+        };
+        let len = carry.len();
+        if self.rank > 0 {
+            w.process_at_rank(self.rank - 1)
+                .receive_into_with_tag(&mut carry[..], CHAIN_TAG);
+        }
+        step(&mut carry);
+        assert_eq!(carry.len(), len, "in_rank_order: the step keeps the length");
+        if self.rank + 1 < self.size {
+            w.process_at_rank(self.rank + 1).send_with_tag(&carry[..], CHAIN_TAG);
+        }
+        w.process_at_rank(self.size - 1).broadcast_into(&mut carry[..]);
+        carry
+    }
+
+    /// `values` of rank `root`, on every rank.
+    pub fn broadcast_f64(&self, root: usize, values: &mut [f64]) {
+        if let Some(w) = &self.world {
+            w.process_at_rank(root as i32).broadcast_into(values);
+        }
     }
 
     /// Of the ranks that hold a (key, message), the message with the smallest

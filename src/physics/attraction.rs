@@ -61,12 +61,33 @@ impl Attraction {
     /// take the terms one by one in list order. A zero term changes no sum:
     /// both start at +0 and a sum of floats that starts at +0 is never -0,
     /// so adding +0 or -0 leaves its bits unchanged.
+    ///
+    /// `uniform_mass`: the mass every particle has, when they all have the
+    /// same (`Particles::uniform_mass`): the same number, without loading
+    /// it for every pair.
     #[inline]
     pub fn add_row<const D: usize, const ENERGY: bool>(
         long: &Kernel<D>,
         list: &[u32],
         p: &Particles<D>,
         i: usize,
+        uniform_mass: Option<f64>,
+        grad_sum: &mut SVector<f64, D>,
+        work_sum: &mut f64,
+    ) {
+        match uniform_mass {
+            Some(m) => Self::add_row_with::<D, ENERGY>(long, list, p, i, |_| m, grad_sum, work_sum),
+            None => Self::add_row_with::<D, ENERGY>(long, list, p, i, |j| p.mass[j], grad_sum, work_sum),
+        }
+    }
+
+    #[inline(always)]
+    fn add_row_with<const D: usize, const ENERGY: bool>(
+        long: &Kernel<D>,
+        list: &[u32],
+        p: &Particles<D>,
+        i: usize,
+        mass_of: impl Fn(usize) -> f64,
         grad_sum: &mut SVector<f64, D>,
         work_sum: &mut f64,
     ) {
@@ -84,7 +105,7 @@ impl Attraction {
                 for d in 0..D {
                     x_ij[d][k] = xi[d] - xj[d];
                 }
-                mass[k] = p.mass[j as usize];
+                mass[k] = mass_of(j as usize);
             }
             // r^2 summed over the axes in order, as `norm_squared` does.
             let mut r2 = [0.0f64; LANES];
@@ -114,7 +135,7 @@ impl Attraction {
             if r2 >= long2 {
                 continue;
             }
-            let term = Self::gradient_term(long, p.mass[j], &x_ij, r2.sqrt());
+            let term = Self::gradient_term(long, mass_of(j), &x_ij, r2.sqrt());
             *grad_sum += term;
             if ENERGY {
                 *work_sum += Self::work_term(&(vi - p.velocity[j]), &term);

@@ -214,8 +214,9 @@ impl<const D: usize> Physics<D> {
     /// `blocks` (`crate::threads`); each row is one thread's, in list order.
     pub fn density_pass(&self, p: &mut Particles<D>, nl: &NeighborList, blocks: &RowBlocks) {
         assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
+        let uniform_mass = p.uniform_mass();
         let rows = map_rows(blocks, |i| {
-            (p.kind[i] == Kind::Fluid).then(|| self.density_row(p, nl, i))
+            (p.kind[i] == Kind::Fluid).then(|| self.density_row(p, nl, i, uniform_mass))
         });
         for (i, row) in rows.into_iter().enumerate() {
             let Some(row) = row else { continue };
@@ -235,7 +236,7 @@ impl<const D: usize> Physics<D> {
 
     /// Pass 1 for owned fluid particle i: reads positions, velocities and
     /// masses of its neighbours and its own u.
-    fn density_row(&self, p: &Particles<D>, nl: &NeighborList, i: usize) -> DensityRow<D> {
+    fn density_row(&self, p: &Particles<D>, nl: &NeighborList, i: usize, uniform_mass: Option<f64>) -> DensityRow<D> {
         let h2 = self.short.h * self.short.h;
         let xi = p.position[i];
         let vi = p.velocity[i];
@@ -245,11 +246,13 @@ impl<const D: usize> Physics<D> {
         let mut grad_v = SMatrix::<f64, D, D>::zeros();
         let with_gradient = self.viscosity.is_some();
         for_each_within(p, xi, nl.short(i), h2, |j, x_ij, r2| {
+            // The same number either way; the uniform one spares a load.
+            let m_j = uniform_mass.unwrap_or_else(|| p.mass[j]);
             let r = r2.sqrt();
-            rho += p.mass[j] * self.short.w_inside(r);
+            rho += m_j * self.short.w_inside(r);
             if with_gradient {
                 let grad_w = x_ij * self.short.dwdr_over_r_inside(r);
-                grad_v += Viscosity::gradient_pair(p.mass[j], &(p.velocity[j] - vi), &grad_w);
+                grad_v += Viscosity::gradient_pair(m_j, &(p.velocity[j] - vi), &grad_w);
             }
         });
         let density_long = self.needs_long_density().then(|| {
@@ -406,10 +409,11 @@ impl<const D: usize> Physics<D> {
     pub fn force_pass(&self, p: &mut Particles<D>, nl: &NeighborList, blocks: &RowBlocks, clock: NoiseClock) {
         assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
         // Two monomorphised rows: isothermal runs skip every du/dt term.
+        let uniform_mass = p.uniform_mass();
         let rows = if self.energy_mode() {
-            map_rows(blocks, |i| self.force_row::<true>(p, nl, i, clock))
+            map_rows(blocks, |i| self.force_row::<true>(p, nl, i, clock, uniform_mass))
         } else {
-            map_rows(blocks, |i| self.force_row::<false>(p, nl, i, clock))
+            map_rows(blocks, |i| self.force_row::<false>(p, nl, i, clock, uniform_mass))
         };
         for (i, (acc, du)) in rows.into_iter().enumerate() {
             p.acceleration[i] = acc;
@@ -425,6 +429,7 @@ impl<const D: usize> Physics<D> {
         nl: &NeighborList,
         i: usize,
         clock: NoiseClock,
+        uniform_mass: Option<f64>,
     ) -> (SVector<f64, D>, f64) {
         if p.kind[i] != Kind::Fluid {
             return (SVector::zeros(), 0.0);
@@ -447,7 +452,7 @@ impl<const D: usize> Physics<D> {
         // Core forces are per unit mass of i.
         let inv_mass_i = 1.0 / p.mass[i];
         for_each_within(p, xi, nl.short(i), h2, |j, x_ij, r2| {
-            let m_j = p.mass[j];
+            let m_j = uniform_mass.unwrap_or_else(|| p.mass[j]);
             let v_ij = vi - p.velocity[j];
             let r = r2.sqrt();
             let grad_w = x_ij * self.short.dwdr_over_r_inside(r);
@@ -478,7 +483,7 @@ impl<const D: usize> Physics<D> {
         // The attraction over the whole row, short part first (every pair
         // within H, which all of the short part is unless the skin is wide).
         if let Some((attr, long)) = attraction {
-            Attraction::add_row::<D, ENERGY>(long, nl.all(i), p, i, &mut attract, &mut attract_work);
+            Attraction::add_row::<D, ENERGY>(long, nl.all(i), p, i, uniform_mass, &mut attract, &mut attract_work);
             let (a_sum, du_sum) = attr.sums(&attract, attract_work);
             acc += a_sum;
             if ENERGY {
@@ -526,22 +531,35 @@ fn for_each_within<const D: usize>(
     radius2: f64,
     mut each: impl FnMut(usize, SVector<f64, D>, f64),
 ) {
+    use std::mem::MaybeUninit;
     const BLOCK: usize = 64;
-    let mut inside = [0u32; BLOCK];
-    let mut x_inside = [SVector::<f64, D>::zeros(); BLOCK];
-    let mut r2_inside = [0.0f64; BLOCK];
+    // Not zeroed: a row is often shorter than the scratch, and zeroing it
+    // per row was a memset of 2 KB for every row of both passes (3.6 % of a
+    // 2D step). Only the first n entries, all written, are read.
+    let mut inside = [MaybeUninit::<u32>::uninit(); BLOCK];
+    let mut x_inside = [MaybeUninit::<SVector<f64, D>>::uninit(); BLOCK];
+    let mut r2_inside = [MaybeUninit::<f64>::uninit(); BLOCK];
     for block in list.chunks(BLOCK) {
         let mut n = 0;
         for &j in block {
             let x_ij = xi - p.position[j as usize];
             let r2 = x_ij.norm_squared();
-            inside[n] = j;
-            x_inside[n] = x_ij;
-            r2_inside[n] = r2;
+            inside[n].write(j);
+            x_inside[n].write(x_ij);
+            r2_inside[n].write(r2);
             n += usize::from(r2 < radius2);
         }
         for k in 0..n {
-            each(inside[k] as usize, x_inside[k], r2_inside[k]);
+            // SAFETY: entry k < n was written in this block's sweep (n counts
+            // the writes that were kept, and each kept write was at index n).
+            let (j, x_ij, r2) = unsafe {
+                (
+                    inside[k].assume_init(),
+                    x_inside[k].assume_init(),
+                    r2_inside[k].assume_init(),
+                )
+            };
+            each(j as usize, x_ij, r2);
         }
     }
 }

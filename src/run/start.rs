@@ -6,7 +6,6 @@
 use super::output::scene_fingerprint;
 use super::simulation::{Layout, Limits, Simulation, TimeControl};
 use super::{health, RunError};
-use crate::domain::slabs::id_block;
 use crate::domain::Domain;
 use crate::io::checkpoint::{self, Restart};
 use crate::physics::Physics;
@@ -14,6 +13,7 @@ use crate::scene::validate::Setup;
 use crate::scene::SceneError;
 use crate::setup::bounds::Bounds;
 use crate::setup::initial_particles;
+use crate::setup::part::Part;
 use nalgebra::SVector;
 use std::path::Path;
 
@@ -51,7 +51,7 @@ pub fn prepare<'d, const D: usize>(
         log_configuration(setup, &physics, domain);
     }
     // This rank's part of the particles: its id block of the checkpoint, or
-    // of the initial state, which every rank builds (and relaxes together).
+    // its part of the initial state (each rank builds and relaxes its part).
     let (part, bounds, n_total) = match &restart {
         Some(r) => {
             if domain.is_root() {
@@ -71,7 +71,8 @@ pub fn prepare<'d, const D: usize>(
             (r.particles.clone(), bounds, r.n_total)
         }
         None => {
-            let mut all = initial_particles::<D>(setup, &physics, domain).map_err(RunError::Scene)?;
+            // Each rank builds its part (`setup::part`).
+            let part = initial_particles::<D>(setup, &physics, domain).map_err(RunError::Scene)?;
             let bounds = match &scene.domain {
                 Some(b) => Bounds::new(
                     SVector::from_iterator(b.min.iter().copied()),
@@ -80,18 +81,15 @@ pub fn prepare<'d, const D: usize>(
                 None => {
                     // A plane wall has no particles: its footprint enters the box as the
                     // particle wall's particles do.
-                    let mut points = all.position.clone();
+                    let mut points = Part::whole(part.position.clone());
                     if let Some(w) = &scene.wall {
-                        points.extend(crate::scene::wall::plane_wall_corners::<D>(w));
+                        points.points.extend(crate::scene::wall::plane_wall_corners::<D>(w));
                     }
-                    Bounds::around(&points).for_scene_without_domain(physics.cutoffs().max())
+                    points.bounds(domain).for_scene_without_domain(physics.cutoffs().max())
                 }
             };
-            let n_total = all.len() as u64;
-            let block = id_block(n_total, domain.size as usize, domain.rank as usize);
-            let keep: Vec<bool> = all.id.iter().map(|id| block.contains(id)).collect();
-            all.retain_owned(&keep);
-            (all, bounds, n_total)
+            let n_total = domain.global_sum_u64(part.len() as u64);
+            (part, bounds, n_total)
         }
     };
     let n_fluid = domain.global_sum_u64((0..part.len()).filter(|&i| part.is_fluid(i)).count() as u64);

@@ -25,8 +25,17 @@ pub fn lattice_density(dimension: usize, spacing: f64, h: f64, mass: f64, shape:
 /// Lattice points of a drop, centred on the origin, in a fixed order (x
 /// fastest), so that global ids are reproducible.
 pub fn drop_lattice<const D: usize>(drop: &Drop) -> Vec<SVector<f64, D>> {
-    let s = drop.spacing;
     let mut points = Vec::new();
+    for_each_lattice_point::<D>(drop, &mut |_, x| points.push(x));
+    points
+}
+
+/// `each(k, x)` for the k-th lattice point x of a drop, in `drop_lattice`'s
+/// order, without storing the points: a rank of a large run keeps only
+/// its block (`setup::part`).
+pub fn for_each_lattice_point<const D: usize>(drop: &Drop, each: &mut dyn FnMut(usize, SVector<f64, D>)) {
+    let s = drop.spacing;
+    let mut k = 0;
     match drop.shape {
         Shape::Block => {
             let n = drop.n.as_ref().expect("validated: a block has n");
@@ -35,11 +44,12 @@ pub fn drop_lattice<const D: usize>(drop: &Drop) -> Vec<SVector<f64, D>> {
                 let mut rest = flat;
                 let mut x = SVector::<f64, D>::zeros();
                 for d in 0..D {
-                    let k = rest % n[d];
+                    let c = rest % n[d];
                     rest /= n[d];
-                    x[d] = (k as f64 - 0.5 * (n[d] as f64 - 1.0)) * s;
+                    x[d] = (c as f64 - 0.5 * (n[d] as f64 - 1.0)) * s;
                 }
-                points.push(x);
+                each(k, x);
+                k += 1;
             }
         }
         Shape::Disk => {
@@ -52,26 +62,32 @@ pub fn drop_lattice<const D: usize>(drop: &Drop) -> Vec<SVector<f64, D>> {
                 let mut rest = flat;
                 let mut x = SVector::<f64, D>::zeros();
                 for d in 0..D {
-                    let k = (rest % side) as i64 - reach;
+                    let c = (rest % side) as i64 - reach;
                     rest /= side;
-                    x[d] = (k as f64 + 0.5) * s;
+                    x[d] = (c as f64 + 0.5) * s;
                 }
                 if x.norm() <= radius {
-                    points.push(x);
+                    each(k, x);
+                    k += 1;
                 }
             }
         }
     }
-    points
 }
 
 /// Number of particles of a drop (without generating it for blocks).
 pub fn drop_particle_count(dimension: usize, drop: &Drop) -> usize {
     match (drop.shape, dimension) {
         (Shape::Block, _) => drop.n.as_ref().map(|n| n.iter().product()).unwrap_or(0),
-        (Shape::Disk, 2) => drop_lattice::<2>(drop).len(),
-        (Shape::Disk, _) => drop_lattice::<3>(drop).len(),
+        (Shape::Disk, 2) => lattice_count::<2>(drop),
+        (Shape::Disk, _) => lattice_count::<3>(drop),
     }
+}
+
+fn lattice_count<const D: usize>(drop: &Drop) -> usize {
+    let mut n = 0;
+    for_each_lattice_point::<D>(drop, &mut |_, _| n += 1);
+    n
 }
 
 /// Centre of mass of equal-mass points.

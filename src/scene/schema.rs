@@ -121,8 +121,8 @@ fn default_density_limit() -> f64 {
     0.99
 }
 
-/// Default of `run.max_particles`: every rank builds the whole initial
-/// state (about 200 bytes a particle), so 10 million is about 2 GB per rank.
+/// Default of `run.max_particles`: a guard against a typo such as a
+/// diameter of 1e6 (each rank builds only its id block of the initial state).
 pub fn default_max_particles() -> u64 {
     10_000_000
 }

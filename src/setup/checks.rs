@@ -4,8 +4,10 @@
 
 use super::bounds::Bounds;
 use super::contact_speed::contact_speed_limit;
+use super::part::Part;
+use crate::domain::Domain;
+use crate::particles::Particles;
 use crate::physics::Physics;
-use crate::scene::init::centroid;
 use crate::scene::schema::{BarrierCheck, Scene, WallShape};
 use crate::scene::wall::wall_barrier;
 use crate::scene::SceneError;
@@ -20,12 +22,13 @@ use std::collections::HashMap;
 /// exact checks on the relaxed drops.
 pub fn check_lattice<const D: usize>(
     scene: &Scene,
-    drops: &[Vec<SVector<f64, D>>],
+    drops: &[Part<D>],
     margin: f64,
+    domain: &Domain,
 ) -> Result<(), SceneError> {
     if let Some(w) = &scene.wall {
         for (k, points) in drops.iter().enumerate() {
-            if let Some(x) = points.iter().find(|x| x[1] < w.y - margin) {
+            if let Some((_, x)) = points.first_failure(domain, |x| x[1] >= w.y - margin) {
                 return Err(SceneError::new(
                     &format!("drop.{k}.center"),
                     &format!(
@@ -43,7 +46,7 @@ pub fn check_lattice<const D: usize>(
             SVector::from_iterator(b.max.iter().map(|v| v + margin)),
         );
         for (k, points) in drops.iter().enumerate() {
-            if points.iter().any(|x| bounds.outside(x)) {
+            if points.first_failure(domain, |x| !bounds.outside(x)).is_some() {
                 return Err(outside_box(&format!(
                     "drop {k}'s lattice (before relaxation) reaches outside the domain box"
                 )));
@@ -63,10 +66,19 @@ fn outside_box(what: &str) -> SceneError {
 
 /// Every initial particle (drops, then wall: `k` is the particle's id) must
 /// lie inside the domain box.
-pub fn check_inside_box<const D: usize>(bounds: &Bounds<D>, positions: &[SVector<f64, D>]) -> Result<(), SceneError> {
-    match positions.iter().position(|x| bounds.outside(x)) {
-        Some(k) => Err(outside_box(&format!("particle {k} starts outside the domain box"))),
-        None => Ok(()),
+pub fn check_inside_box<const D: usize>(
+    bounds: &Bounds<D>,
+    particles: &Particles<D>,
+    domain: &Domain,
+) -> Result<(), SceneError> {
+    // The lowest id outside, over every rank's part (ids below 2^53: exact as f64).
+    let local = (0..particles.len())
+        .filter(|&i| bounds.outside(&particles.position[i]))
+        .map(|i| particles.id[i] as f64)
+        .fold(f64::INFINITY, f64::min);
+    match domain.global_min(local) {
+        k if k.is_finite() => Err(outside_box(&format!("particle {k} starts outside the domain box"))),
+        _ => Ok(()),
     }
 }
 
@@ -74,29 +86,30 @@ pub fn check_inside_box<const D: usize>(bounds: &Bounds<D>, positions: &[SVector
 /// wall particle.
 pub fn check_wall_overlap<const D: usize>(
     scene: &Scene,
-    drops: &[Vec<SVector<f64, D>>],
+    drops: &[Part<D>],
     wall: &[SVector<f64, D>],
+    domain: &Domain,
 ) -> Result<(), SceneError> {
     let Some(w) = &scene.wall else { return Ok(()) };
     let near_wall = PointCells::new(wall, w.range);
     for (k, points) in drops.iter().enumerate() {
-        for x in points {
+        let clear = |x: &SVector<f64, D>| {
             // A plane wall's top sheet acts like a row of wall particles at every x.
             let below = match w.shape {
                 WallShape::Particles => x[1] < w.y + 1e-12,
                 WallShape::Plane => x[1] < w.y + w.range - 1e-12,
             };
-            let overlapping = near_wall.any_within(x, w.range);
-            if below || overlapping {
-                return Err(SceneError::new(
-                    &format!("drop.{k}.center"),
-                    &format!(
-                        "drop {k} overlaps the wall: a particle at y = {:.3} is within the core range {} of the wall surface y = {}",
-                        x[1], w.range, w.y
-                    ),
-                    &format!("a placement whose lowest particle is at least wall.range = {} above wall.y (e.g. place = \"on_wall\")", w.range),
-                ));
-            }
+            !(below || near_wall.any_within(x, w.range))
+        };
+        if let Some((_, x)) = points.first_failure(domain, clear) {
+            return Err(SceneError::new(
+                &format!("drop.{k}.center"),
+                &format!(
+                    "drop {k} overlaps the wall: a particle at y = {:.3} is within the core range {} of the wall surface y = {}",
+                    x[1], w.range, w.y
+                ),
+                &format!("a placement whose lowest particle is at least wall.range = {} above wall.y (e.g. place = \"on_wall\")", w.range),
+            ));
         }
     }
     Ok(())
@@ -152,7 +165,8 @@ impl<'a, const D: usize> PointCells<'a, D> {
 pub fn check_barrier<const D: usize>(
     scene: &Scene,
     physics: &Physics<D>,
-    drops: &[Vec<SVector<f64, D>>],
+    drops: &[Part<D>],
+    domain: &Domain,
 ) -> Result<(), SceneError> {
     let Some(w) = &scene.wall else { return Ok(()) };
     let barrier = match physics.wall.as_ref().and_then(|w| w.plane.as_ref()) {
@@ -168,7 +182,7 @@ pub fn check_barrier<const D: usize>(
             .map(|v| v.iter().map(|x| x * x).sum())
             .unwrap_or(0.0);
         // The fall of the drop's centre of mass to the wall surface.
-        let height = (centroid(points)[1] - w.y).max(0.0);
+        let height = (points.centroid(domain)[1] - w.y).max(0.0);
         energy = energy.max(scene.material.mass * (0.5 * v2 + g * height));
     }
     let message = format!(
@@ -195,7 +209,7 @@ pub fn check_barrier<const D: usize>(
             .map(|v| v.iter().map(|x| x * x).sum())
             .unwrap_or(0.0);
         // The speed at first contact: the fall of the drop's bottom to the wall.
-        let Bounds { min: lo, max: hi } = Bounds::around(points);
+        let Bounds { min: lo, max: hi } = points.bounds(domain);
         let speed = (v2 + 2.0 * g * (lo[1] - w.y).max(0.0)).sqrt();
         // The table's D is the disk's diameter; a block's is its width.
         let diameter = drop.diameter.unwrap_or(hi[0] - lo[0] + drop.spacing);

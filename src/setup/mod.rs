@@ -6,19 +6,21 @@
 pub mod bounds;
 pub mod checks;
 pub mod contact_speed;
+pub mod part;
 pub mod place;
 pub mod relax;
 
 use crate::domain::Domain;
 use crate::particles::{Kind, Particles};
 use crate::physics::Physics;
-use crate::scene::init::drop_lattice;
+use crate::scene::init::{drop_particle_count, for_each_lattice_point};
 use crate::scene::schema::{Scene, WallShape};
 use crate::scene::validate::Setup;
 use crate::scene::wall::wall_particles;
 use crate::scene::SceneError;
 use bounds::Bounds;
 use nalgebra::SVector;
+use part::Part;
 use relax::RelaxedDrop;
 use std::collections::HashMap;
 use std::path::Path;
@@ -27,95 +29,121 @@ use std::path::Path;
 /// checks made before it (`checks::check_lattice`).
 const RELAXATION_MARGIN_IN_SPACINGS: f64 = 2.0;
 
-/// The initial particles of a scene: drops (relaxed and placed), then wall.
-/// Ids: drop 0's particles first, then drop 1's, ..., then the wall.
+/// This rank's part of the initial particles of a scene: drops (relaxed and
+/// placed), then wall. Ids: drop 0's particles first, then drop 1's, ...,
+/// then the wall. Each rank generates, relaxes, places and checks only its
+/// id block of every drop (`part.rs`) and keeps its id block of the wall:
+/// N/P particles per rank, and the same particles (to the bit) as one
+/// process makes. Collective; every rank returns the same error.
 pub fn initial_particles<const D: usize>(
     setup: &Setup,
     physics: &Physics<D>,
     domain: &Domain,
 ) -> Result<Particles<D>, SceneError> {
     let scene = &setup.scene;
-    let lattices: Vec<Vec<SVector<f64, D>>> = scene.drops.iter().map(drop_lattice::<D>).collect();
+    let lattices: Vec<Part<D>> = scene
+        .drops
+        .iter()
+        .map(|drop| {
+            Part::of_block(domain, drop_particle_count(D, drop), |keep| {
+                for_each_lattice_point::<D>(drop, keep)
+            })
+        })
+        .collect();
     if scene.relax.is_some() {
         // What the relaxation starts from, placed: a drop inside the wall or
         // outside the box is refused now, not after the relaxation.
-        let starts: Vec<Vec<SVector<f64, D>>> = scene
+        let starts: Vec<Part<D>> = scene
             .drops
             .iter()
             .zip(&lattices)
-            .map(|(drop, points)| relax::scaled_to_density(points, scene.material.mass, drop.spacing, setup.rho_liquid))
+            .map(|(drop, points)| {
+                relax::scaled_to_density(points, scene.material.mass, drop.spacing, setup.rho_liquid, domain)
+            })
             .collect();
-        let placed = place_all(scene, starts);
+        let placed = place_all(scene, starts, domain);
         let margin = RELAXATION_MARGIN_IN_SPACINGS * scene.drops.iter().map(|d| d.spacing).fold(0.0, f64::max);
-        checks::check_lattice(scene, &placed, margin)?;
+        checks::check_lattice(scene, &placed, margin, domain)?;
     }
     let shapes = match &scene.relax {
         Some(_) => relaxed_shapes(setup, physics, &lattices, domain)?,
         None => lattices,
     };
-    let drops = place_all(scene, shapes);
-    // A plane wall has no particles: its force is a function of the height (physics/plane_wall.rs).
+    let drops = place_all(scene, shapes, domain);
+    // A plane wall has no particles: its force is a function of the height
+    // (physics/plane_wall.rs). Every rank has the wall points for the overlap
+    // check (a surface: far fewer than the drops), and keeps its block.
     let wall_points = scene
         .wall
         .as_ref()
         .filter(|w| w.shape == WallShape::Particles)
         .map(wall_particles::<D>)
         .unwrap_or_default();
-    checks::check_wall_overlap(scene, &drops, &wall_points)?;
-    checks::check_barrier(scene, physics, &drops)?;
+    checks::check_wall_overlap(scene, &drops, &wall_points, domain)?;
+    checks::check_barrier(scene, physics, &drops, domain)?;
 
     let mut particles = Particles::<D>::default();
-    let mut id = 0u64;
-    for (k, (points, drop)) in drops.iter().zip(&scene.drops).enumerate() {
+    let mut first_id = 0u64;
+    for (k, (part, drop)) in drops.iter().zip(&scene.drops).enumerate() {
         let v = drop
             .velocity
             .as_ref()
             .map(|v| SVector::<f64, D>::from_iterator(v.iter().copied()))
             .unwrap_or_else(SVector::zeros);
-        for x in points {
+        for (i, x) in part.points.iter().enumerate() {
             // u is set from T0 and the initial density after the first density pass.
+            let id = first_id + (part.first + i) as u64;
             particles.push(id, Kind::Fluid, k as i32, scene.material.mass, *x, v, f64::NAN);
-            id += 1;
         }
+        first_id += part.n as u64;
     }
-    for x in &wall_points {
-        particles.push(id, Kind::Wall, -1, scene.material.mass, *x, SVector::zeros(), 0.0);
-        id += 1;
+    for i in part::block_of(domain, wall_points.len()) {
+        let id = first_id + i as u64;
+        particles.push(
+            id,
+            Kind::Wall,
+            -1,
+            scene.material.mass,
+            wall_points[i],
+            SVector::zeros(),
+            0.0,
+        );
     }
     if let Some(b) = &scene.domain {
         let bounds = Bounds::new(
             SVector::from_iterator(b.min.iter().copied()),
             SVector::from_iterator(b.max.iter().copied()),
         );
-        checks::check_inside_box(&bounds, &particles.position)?;
+        checks::check_inside_box(&bounds, &particles, domain)?;
     }
     Ok(particles)
 }
 
-/// Every drop stretched and moved to its place, in scene order.
-fn place_all<const D: usize>(scene: &Scene, shapes: Vec<Vec<SVector<f64, D>>>) -> Vec<Vec<SVector<f64, D>>> {
-    let mut drops: Vec<Vec<SVector<f64, D>>> = Vec::with_capacity(shapes.len());
+/// Every drop stretched and moved to its place, in scene order (collective).
+fn place_all<const D: usize>(scene: &Scene, shapes: Vec<Part<D>>, domain: &Domain) -> Vec<Part<D>> {
+    let mut drops: Vec<Part<D>> = Vec::with_capacity(shapes.len());
     for (drop, mut points) in scene.drops.iter().zip(shapes) {
         if drop.stretch != 1.0 {
-            points = place::stretched(&points, drop.stretch);
+            points = place::stretched(&points, drop.stretch, domain);
         }
-        let placed = place::placed(scene, drop, &points, drops.last().map(Vec::as_slice));
+        let placed = place::placed(scene, drop, &points, drops.last(), domain);
         drops.push(placed);
     }
     drops
 }
 
-/// The relaxed shape of every drop (centred positions). Equal lattices relax
-/// to equal shapes: each relaxes once, or is read from `relax.cache_dir`.
+/// The relaxed shape of every drop (centred positions), this rank's part of
+/// each. Equal lattices relax to equal shapes: each relaxes once, or is
+/// read from `relax.cache_dir`.
 fn relaxed_shapes<const D: usize>(
     setup: &Setup,
     physics: &Physics<D>,
-    lattices: &[Vec<SVector<f64, D>>],
+    lattices: &[Part<D>],
     domain: &Domain,
-) -> Result<Vec<Vec<SVector<f64, D>>>, SceneError> {
+) -> Result<Vec<Part<D>>, SceneError> {
     let scene = &setup.scene;
     let relax = scene.relax.as_ref().expect("called with [relax]");
-    let mut done: HashMap<String, Vec<SVector<f64, D>>> = HashMap::new();
+    let mut done: HashMap<String, Part<D>> = HashMap::new();
     let mut shapes = Vec::with_capacity(lattices.len());
     for (k, (drop, lattice)) in scene.drops.iter().zip(lattices).enumerate() {
         let key = relax::relaxation_key(scene, drop, relax, setup.rho_liquid);
@@ -129,46 +157,45 @@ fn relaxed_shapes<const D: usize>(
             .map(|dir| relax::cache_file(Path::new(dir), &key));
         let cached = cache
             .as_deref()
-            .and_then(|file| relax::read_cached::<D>(file, &key, lattice.len()));
+            .and_then(|file| relax::read_cached::<D>(file, &key, lattice.n, domain));
         let relaxed = match cached {
             Some(r) => {
                 if domain.is_root() {
                     log::info!(
                         "drop {k} ({} particles): relaxed drop read from {}",
-                        lattice.len(),
+                        lattice.n,
                         cache.as_deref().map(|f| f.display().to_string()).unwrap_or_default()
                     );
                 }
                 r
             }
             None => {
-                let start = relax::scaled_to_density(lattice, scene.material.mass, drop.spacing, setup.rho_liquid);
-                let r = relax::relax_drop(scene, physics, start, relax, k, domain)?;
-                if let (Some(file), true) = (cache.as_deref(), domain.is_root()) {
-                    if let Err(e) = relax::write_cached(file, &key, &r) {
-                        log::warn!(
-                            "relax.cache_dir: cannot store drop {k}'s relaxed shape in {}: {e}",
-                            file.display()
-                        );
+                let start =
+                    relax::scaled_to_density(lattice, scene.material.mass, drop.spacing, setup.rho_liquid, domain);
+                let r = relax::relax_drop(scene, physics, &start, relax, k, domain)?;
+                if let Some(file) = cache.as_deref() {
+                    if let (Err(e), true) = (relax::write_cached(file, &key, &r, domain), domain.is_root()) {
+                        log::warn!("relax.cache_dir: cannot store drop {k}'s relaxed shape: {e}");
                     }
                 }
                 r
             }
         };
-        report_relaxed(setup, k, lattice.len(), &relaxed, domain);
+        report_relaxed(setup, k, lattice.n, &relaxed, domain);
         done.insert(key, relaxed.position.clone());
         shapes.push(relaxed.position);
     }
     Ok(shapes)
 }
 
-/// The relaxed drop's centre density against the liquid's (rank 0 logs).
+/// The relaxed drop's centre density against the liquid's (rank 0 logs;
+/// collective).
 fn report_relaxed<const D: usize>(setup: &Setup, k: usize, n: usize, relaxed: &RelaxedDrop<D>, domain: &Domain) {
+    let centre = relaxed.centre_density(domain);
+    let max = relaxed.largest_density(domain);
     if !domain.is_root() {
         return;
     }
-    let centre = relaxed.centre_density();
-    let max = relaxed.density.iter().copied().fold(f64::MIN, f64::max);
     let steps = setup.scene.relax.as_ref().map(|r| r.steps).unwrap_or(0);
     log::info!(
         "drop {k} ({n} particles) relaxed for {steps} steps from its lattice scaled to the liquid density {:.4}: centre density {centre:.4}, largest {max:.4}",

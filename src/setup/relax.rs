@@ -4,7 +4,8 @@
 //! by everything that enters the relaxation, and read back bit for bit by
 //! later runs (parameter scans, the test suite).
 
-use crate::domain::slabs::id_block;
+use super::part::{block_of, Part};
+use crate::domain::slabs::id_block_owner;
 use crate::domain::Domain;
 use crate::io::checksum;
 use crate::io::provenance::{COMMIT, VERSION};
@@ -13,46 +14,55 @@ use crate::physics::thermostat::Thermostat;
 use crate::physics::Physics;
 use crate::run::health::shared_failure;
 use crate::run::simulation::{Layout, Limits, Simulation, TimeControl};
-use crate::scene::init::centroid;
 use crate::scene::schema::{Drop, Relax, Scene};
 use crate::scene::SceneError;
-use crate::setup::bounds::Bounds;
 use nalgebra::SVector;
 use std::path::{Path, PathBuf};
 
-/// A relaxed drop: positions (centred on the centroid) and densities, in id order.
+/// A relaxed drop: this rank's id block of its positions (centred on the
+/// whole drop's centroid) and densities, in id order.
 #[derive(Clone, Debug)]
 pub struct RelaxedDrop<const D: usize> {
-    pub position: Vec<SVector<f64, D>>,
+    pub position: Part<D>,
     pub density: Vec<f64>,
 }
 
 impl<const D: usize> RelaxedDrop<D> {
-    /// Mean density within half the drop's largest centroid distance.
-    pub fn centre_density(&self) -> f64 {
-        let reach = self.position.iter().map(|x| x.norm()).fold(0.0, f64::max);
-        let inner: Vec<f64> = self
-            .position
-            .iter()
-            .zip(&self.density)
-            .filter(|(x, _)| x.norm() < 0.5 * reach)
-            .map(|(_, rho)| *rho)
-            .collect();
-        inner.iter().sum::<f64>() / inner.len().max(1) as f64
+    /// Mean density within half the drop's largest centroid distance
+    /// (collective: summed in id order through the ranks).
+    pub fn centre_density(&self, domain: &Domain) -> f64 {
+        let points = &self.position.points;
+        let reach = domain.global_max(points.iter().map(|x| x.norm()).fold(0.0, f64::max));
+        let inner = domain.in_rank_order(vec![0.0, 0.0], |sum| {
+            for (x, rho) in points.iter().zip(&self.density) {
+                if x.norm() < 0.5 * reach {
+                    sum[0] += rho;
+                    sum[1] += 1.0;
+                }
+            }
+        });
+        inner[0] / inner[1].max(1.0)
+    }
+
+    /// The largest density of the whole drop (collective).
+    pub fn largest_density(&self, domain: &Domain) -> f64 {
+        domain.global_max(self.density.iter().copied().fold(f64::MIN, f64::max))
     }
 }
 
 /// Scale lattice points about their centroid so that a lattice of spacing
 /// `spacing` (density m / spacing^D) has the liquid's density instead.
+/// Each rank scales its part (collective: the centroid).
 pub fn scaled_to_density<const D: usize>(
-    points: &[SVector<f64, D>],
+    points: &Part<D>,
     mass: f64,
     spacing: f64,
     rho_liquid: f64,
-) -> Vec<SVector<f64, D>> {
+    domain: &Domain,
+) -> Part<D> {
     let factor = (mass / spacing.powi(D as i32) / rho_liquid).powf(1.0 / D as f64);
-    let c = centroid(points);
-    points.iter().map(|x| c + (x - c) * factor).collect()
+    let c = points.centroid(domain);
+    points.map(|x| c + (x - c) * factor)
 }
 
 /// Relax one drop alone in vacuum (isothermal, damped). It starts from its
@@ -65,7 +75,7 @@ pub fn scaled_to_density<const D: usize>(
 pub fn relax_drop<const D: usize>(
     scene: &Scene,
     physics: &Physics<D>,
-    points: Vec<SVector<f64, D>>,
+    points: &Part<D>,
     relax: &Relax,
     drop_index: usize,
     domain: &Domain,
@@ -77,15 +87,21 @@ pub fn relax_drop<const D: usize>(
     vacuum.thermostat = Some(Thermostat {
         temperature: scene.material.temperature,
     });
-    // Every rank has the lattice; each passes its id block (a disjoint part).
-    let block = id_block(points.len() as u64, domain.size as usize, domain.rank as usize);
+    // Each rank hands in its id block (a disjoint part).
     let mut p = Particles::<D>::default();
-    for k in block {
-        let x = points[k as usize];
-        p.push(k, Kind::Fluid, 0, scene.material.mass, x, SVector::zeros(), 0.0);
+    for (k, x) in points.points.iter().enumerate() {
+        p.push(
+            (points.first + k) as u64,
+            Kind::Fluid,
+            0,
+            scene.material.mass,
+            *x,
+            SVector::zeros(),
+            0.0,
+        );
     }
     let limits = Limits {
-        bounds: Bounds::around(&points).for_relaxation(physics.cutoffs().max()),
+        bounds: points.bounds(domain).for_relaxation(physics.cutoffs().max()),
         exclude_escaped: false,
         wall: None,
         density_limit: scene.run.density_limit,
@@ -110,24 +126,41 @@ pub fn relax_drop<const D: usize>(
             ));
         }
     }
-    // Every rank needs the whole relaxed drop to place it: gather (id, x, rho).
+    // Back to id blocks: (id, x, rho) to the rank of each id's block.
     let p = &sim.particles;
-    let mut mine = Vec::with_capacity(p.n_owned * (D + 2));
+    let ranks = domain.size as usize;
+    let mut out = vec![Vec::new(); ranks];
+    let mut local = Vec::new();
     for i in 0..p.n_owned {
-        mine.push(f64::from_bits(p.id[i]));
-        mine.extend_from_slice(p.position[i].as_slice());
-        mine.push(p.density[i]);
+        let owner = id_block_owner(points.n as u64, ranks, p.id[i]);
+        let rec = if owner == domain.rank as usize {
+            &mut local
+        } else {
+            &mut out[owner]
+        };
+        rec.push(f64::from_bits(p.id[i]));
+        rec.extend_from_slice(p.position[i].as_slice());
+        rec.push(p.density[i]);
     }
-    let all = domain.all_gather_f64(&mine);
+    let mut all = domain.exchange(&out, None);
+    all.extend_from_slice(&local);
     let mut records: Vec<&[f64]> = all.chunks_exact(D + 2).collect();
     records.sort_unstable_by_key(|r| r[0].to_bits());
-    let x: Vec<SVector<f64, D>> = records
+    debug_assert!(records
         .iter()
-        .map(|r| SVector::<f64, D>::from_column_slice(&r[1..=D]))
-        .collect();
-    let c = centroid(&x);
+        .enumerate()
+        .all(|(k, r)| r[0].to_bits() == (points.first + k) as u64));
+    let relaxed = Part {
+        first: points.first,
+        n: points.n,
+        points: records
+            .iter()
+            .map(|r| SVector::<f64, D>::from_column_slice(&r[1..=D]))
+            .collect(),
+    };
+    let c = relaxed.centroid(domain);
     Ok(RelaxedDrop {
-        position: x.iter().map(|p| p - c).collect(),
+        position: relaxed.map(|x| x - c),
         density: records.iter().map(|r| r[D + 1]).collect(),
     })
 }
@@ -196,51 +229,129 @@ pub fn cache_file(dir: &Path, key: &str) -> PathBuf {
     dir.join(format!("relaxed-{:016x}.txt", checksum::partial(&words, 0)))
 }
 
-/// A relaxed drop read from the cache, if the file exists and holds this
-/// key and `n` particles of dimension D; None otherwise (then relax).
-pub fn read_cached<const D: usize>(file: &Path, key: &str, n: usize) -> Option<RelaxedDrop<D>> {
-    let text = std::fs::read_to_string(file).ok()?;
-    let (head, body) = text.split_once("\n---\n")?;
-    let (format, stored_key) = head.split_once('\n')?;
-    if format != CACHE_FORMAT || stored_key != key.trim_end() {
+/// This rank's block of a relaxed drop read from the cache, if the file
+/// exists and holds this key and `n` particles of dimension D; None
+/// otherwise (then relax). Every rank reads the same file, line by line,
+/// and keeps its block; the verdict is made the same on every rank.
+pub fn read_cached<const D: usize>(file: &Path, key: &str, n: usize, domain: &Domain) -> Option<RelaxedDrop<D>> {
+    let local = read_cached_block::<D>(file, key, n, &block_of(domain, n));
+    // Every rank read the same file; one that could not (a race with a
+    // writer, a read error) makes every rank relax.
+    if domain.any(local.is_none()) {
+        return None;
+    }
+    local
+}
+
+fn read_cached_block<const D: usize>(
+    file: &Path,
+    key: &str,
+    n: usize,
+    block: &std::ops::Range<usize>,
+) -> Option<RelaxedDrop<D>> {
+    use std::io::BufRead;
+    let mut lines = std::io::BufReader::new(std::fs::File::open(file).ok()?).lines();
+    let format = lines.next()?.ok()?;
+    if format != CACHE_FORMAT {
+        return None;
+    }
+    // The key's lines up to the separator.
+    let mut stored_key = Vec::new();
+    loop {
+        let line = lines.next()?.ok()?;
+        if line == "---" {
+            break;
+        }
+        stored_key.push(line);
+    }
+    if stored_key.join("\n") != key.trim_end() {
         return None;
     }
     let mut drop = RelaxedDrop {
-        position: Vec::with_capacity(n),
-        density: Vec::with_capacity(n),
+        position: Part {
+            first: block.start,
+            n,
+            points: Vec::with_capacity(block.len()),
+        },
+        density: Vec::with_capacity(block.len()),
     };
-    for line in body.lines() {
-        let bits: Vec<f64> = line
-            .split(' ')
-            .map(|w| u64::from_str_radix(w, 16).map(f64::from_bits))
-            .collect::<Result<_, _>>()
-            .ok()?;
-        if bits.len() != D + 1 {
-            return None;
+    let mut count = 0;
+    for line in lines {
+        let line = line.ok()?;
+        if block.contains(&count) {
+            let bits: Vec<f64> = line
+                .split(' ')
+                .map(|w| u64::from_str_radix(w, 16).map(f64::from_bits))
+                .collect::<Result<_, _>>()
+                .ok()?;
+            if bits.len() != D + 1 {
+                return None;
+            }
+            drop.position.points.push(SVector::from_column_slice(&bits[..D]));
+            drop.density.push(bits[D]);
         }
-        drop.position.push(SVector::from_column_slice(&bits[..D]));
-        drop.density.push(bits[D]);
+        count += 1;
     }
-    (drop.position.len() == n).then_some(drop)
+    (count == n).then_some(drop)
 }
 
-/// Store a relaxed drop (every value as its exact bits), written to a
-/// temporary name and renamed, so a reader never sees half a file.
-pub fn write_cached<const D: usize>(file: &Path, key: &str, drop: &RelaxedDrop<D>) -> std::io::Result<()> {
-    let mut text = format!("{CACHE_FORMAT}\n{}\n---\n", key.trim_end());
-    for (x, rho) in drop.position.iter().zip(&drop.density) {
-        let words: Vec<String> = x
-            .iter()
-            .chain(std::iter::once(rho))
-            .map(|v| format!("{:016x}", v.to_bits()))
-            .collect();
-        text.push_str(&words.join(" "));
-        text.push('\n');
+/// Store a relaxed drop (every value as its exact bits): each rank appends
+/// its block to a temporary file in rank order, and the last renames it, so
+/// a reader never sees half a file and no rank holds the whole drop.
+/// Collective; every rank gets the same outcome.
+pub fn write_cached<const D: usize>(
+    file: &Path,
+    key: &str,
+    drop: &RelaxedDrop<D>,
+    domain: &Domain,
+) -> Result<(), String> {
+    use std::io::Write;
+    // The carry: still fine (1 or 0), and rank 0's process id, which names
+    // the temporary file for all.
+    let last = domain.size - 1;
+    let outcome = domain.in_rank_order(vec![1.0, std::process::id() as f64], |carry| {
+        let tmp = file.with_extension(format!("tmp{}", carry[1] as u64));
+        let write = || -> std::io::Result<()> {
+            let mut out = if domain.rank == 0 {
+                if let Some(dir) = file.parent() {
+                    std::fs::create_dir_all(dir)?;
+                }
+                let mut f = std::fs::File::create(&tmp)?;
+                write!(f, "{CACHE_FORMAT}\n{}\n---\n", key.trim_end())?;
+                f
+            } else {
+                std::fs::OpenOptions::new().append(true).open(&tmp)?
+            };
+            let mut text = String::new();
+            for (x, rho) in drop.position.points.iter().zip(&drop.density) {
+                let words: Vec<String> = x
+                    .iter()
+                    .chain(std::iter::once(rho))
+                    .map(|v| format!("{:016x}", v.to_bits()))
+                    .collect();
+                text.push_str(&words.join(" "));
+                text.push('\n');
+            }
+            out.write_all(text.as_bytes())?;
+            if domain.rank == last {
+                std::fs::rename(&tmp, file)?;
+            }
+            Ok(())
+        };
+        if carry[0] == 1.0 {
+            if let Err(e) = write() {
+                log::warn!("rank {}: {}: {e}", domain.rank, tmp.display());
+                carry[0] = 0.0;
+                let _ = std::fs::remove_file(&tmp);
+            }
+        }
+    });
+    if outcome[0] == 1.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "{}: not written (see the warning of the rank that failed)",
+            file.display()
+        ))
     }
-    if let Some(dir) = file.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    let tmp = file.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, file)
 }

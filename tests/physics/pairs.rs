@@ -157,13 +157,34 @@ fn attraction_row_matches_the_pair_loop<const D: usize>(seed: u64) {
                 work_ref += Attraction::work_term(&(p.velocity[0] - p.velocity[j]), &g);
             }
             let (mut grad, mut work) = (SVector::<f64, D>::zeros(), 0.0);
-            Attraction::add_row::<D, true>(&long, &list, &p, 0, &mut grad, &mut work);
+            Attraction::add_row::<D, true>(&long, &list, &p, 0, None, &mut grad, &mut work);
             assert_eq!(bits(&grad), bits(&grad_ref), "{shape:?}, row of {len}");
             assert_eq!(work.to_bits(), work_ref.to_bits(), "{shape:?}, row of {len}");
             let (mut grad_iso, mut untouched) = (SVector::<f64, D>::zeros(), 0.0);
-            Attraction::add_row::<D, false>(&long, &list, &p, 0, &mut grad_iso, &mut untouched);
+            Attraction::add_row::<D, false>(&long, &list, &p, 0, None, &mut grad_iso, &mut untouched);
             assert_eq!(bits(&grad_iso), bits(&grad_ref), "{shape:?}, row of {len}, isothermal");
             assert_eq!(untouched, 0.0);
+            // Equal masses: the number instead of the loads, the same bits.
+            let mut q = p.clone();
+            q.mass.iter_mut().for_each(|m| *m = 1.25);
+            assert_eq!(q.uniform_mass(), Some(1.25));
+            if len > 0 {
+                assert_eq!(p.uniform_mass(), None, "random masses");
+            }
+            let (mut g_loaded, mut w_loaded) = (SVector::<f64, D>::zeros(), 0.0);
+            Attraction::add_row::<D, true>(&long, &list, &q, 0, None, &mut g_loaded, &mut w_loaded);
+            let (mut g_uniform, mut w_uniform) = (SVector::<f64, D>::zeros(), 0.0);
+            Attraction::add_row::<D, true>(&long, &list, &q, 0, Some(1.25), &mut g_uniform, &mut w_uniform);
+            assert_eq!(
+                bits(&g_uniform),
+                bits(&g_loaded),
+                "{shape:?}, row of {len}, uniform mass"
+            );
+            assert_eq!(
+                w_uniform.to_bits(),
+                w_loaded.to_bits(),
+                "{shape:?}, row of {len}, uniform mass"
+            );
         }
     }
 }

@@ -84,3 +84,68 @@ fn a_cached_relaxed_drop_gives_the_bits_of_a_fresh_relaxation() {
     let csv = |d: &std::path::Path| std::fs::read_to_string(d.join("diagnostics.csv")).unwrap();
     assert_eq!(csv(&fresh), csv(&cached));
 }
+
+/// The start-up is distributed (src/setup/part.rs): each rank generates,
+/// relaxes, places and checks its id block of every drop. A refusal is
+/// the same line on 1 and 3 ranks (the lowest-index particle that fails,
+/// found over all ranks), before the relaxation, both for a lattice in the
+/// wall and one outside the box; and a relaxed drop stored by 3 ranks
+/// (each appends its block in rank order) is the file 1 rank stores.
+#[test]
+fn the_distributed_start_refuses_and_stores_as_one_process_does() {
+    let dir = support::scratch("setup", "distributed");
+    let error = |stderr: &str| -> String {
+        stderr
+            .lines()
+            .find(|l| l.starts_with("error:"))
+            .unwrap_or_else(|| panic!("no error line: {stderr}"))
+            .to_string()
+    };
+    let refusals: [&[&str]; 2] = [
+        &[
+            ENDLESS_RELAXATION,
+            "drop.0.place=\"center\"",
+            "drop.0.center=[0.0, 10.0]",
+        ],
+        &[ENDLESS_RELAXATION, "domain.max=[20.0, 700.0]"],
+    ];
+    for (k, sets) in refusals.iter().enumerate() {
+        let sets = strings(sets);
+        let one = error(&run_logged(
+            1,
+            &scene("impact.toml"),
+            &sets,
+            &dir.join(format!("r{k}-n1")),
+            2,
+        ));
+        let three = error(&run_logged(
+            3,
+            &scene("impact.toml"),
+            &sets,
+            &dir.join(format!("r{k}-n3")),
+            2,
+        ));
+        assert_eq!(one, three, "refusal {k}");
+    }
+    let stored = |ranks: usize| -> Vec<u8> {
+        let cache = dir.join(format!("cache-n{ranks}"));
+        let sets = [
+            "relax.steps=100".to_string(),
+            "run.steps=1".to_string(),
+            format!("relax.cache_dir=\"{}\"", cache.display()),
+        ];
+        run_logged(
+            ranks,
+            &scene("coalescence.toml"),
+            &sets,
+            &dir.join(format!("store-n{ranks}")),
+            0,
+        );
+        let files: Vec<_> = std::fs::read_dir(&cache).unwrap().map(|f| f.unwrap().path()).collect();
+        assert_eq!(files.len(), 1, "{ranks} rank(s): {files:?}");
+        std::fs::read(&files[0]).unwrap()
+    };
+    let (one, three) = (stored(1), stored(3));
+    assert!(one.len() > 10_000, "a relaxed drop of {} bytes", one.len());
+    assert!(one == three, "the relaxed drop stored by 3 ranks differs from 1 rank's");
+}

@@ -83,7 +83,7 @@ pub(super) fn too_many(key: &str, what: &str, estimate: f64, limit: u64) -> Scen
         key,
         format!("{what} about {estimate:.3e} particles, more than run.max_particles = {limit}"),
         &format!(
-            "at most {limit} particles in the scene (drops and wall; raise run.max_particles if so many are meant: every rank builds the whole initial state, about 200 bytes a particle)"
+            "at most {limit} particles in the scene (drops and wall; raise run.max_particles if so many are meant: the limit guards against a typo such as a diameter of 1e6)"
         ),
     )
 }
