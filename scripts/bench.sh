@@ -6,7 +6,9 @@
 # table quotes medians, and the speed-up is the ratio of the medians of the
 # same run of this script (the machine is shared and noisy).
 #
-# Rank lists name ranks, or ranks x threads ("1x2": one rank of two threads).
+# Rank lists name ranks, or ranks x threads ("1x2": one rank of two threads);
+# "2a" is 2 ranks with decomposition.exchange = "all_to_all" (the default
+# "partners" sends point to point: the two paths measured side by side).
 # With BASE=REV (a commit), that commit is built in a scratch worktree and
 # the cases of BASE_CASES (default 3d-50k 2d-40k) also run with it, each
 # repeat of the two binaries back to back, for the per-core speed-up of this
@@ -52,9 +54,9 @@ base_cases="${BASE_CASES:-3d-50k 2d-40k}"
 # name scene steps ranks overrides...
 all_cases=(
   "2d-10k input/bench/drop2d.toml 200 1,2 drop.0.diameter=90.3"
-  "2d-40k input/bench/drop2d.toml 100 1,2,1x2 drop.0.diameter=180.5"
+  "2d-40k input/bench/drop2d.toml 100 1,2,2a,1x2 drop.0.diameter=180.5"
   "2d-160k input/bench/drop2d.toml 50 1,2 drop.0.diameter=361.0"
-  "3d-50k input/bench/drop3d.toml 20 1,2,1x2 drop.0.diameter=37.9"
+  "3d-50k input/bench/drop3d.toml 20 1,2,2a,1x2 drop.0.diameter=37.9"
   "3d-1m input/bench/drop3d.toml 2 1,2 drop.0.diameter=103.0"
   "2d-40k-skin0 input/bench/drop2d.toml 100 1 drop.0.diameter=180.5 decomposition.skin=0.0"
   "2d-40k-skin0.2 input/bench/drop2d.toml 100 1 drop.0.diameter=180.5 decomposition.skin=0.2"
@@ -94,6 +96,14 @@ for case in "${all_cases[@]}"; do
         rm -rf "$out-a" "$out-b"
         continue
       fi
+      # "Ra": R ranks, every exchange an all-to-all.
+      exchange_args=()
+      tag_suffix=""
+      if [[ "$ranks" == *a ]]; then
+        ranks=${ranks%a}
+        exchange_args=(--set 'decomposition.exchange="all_to_all"')
+        tag_suffix=a
+      fi
       # "RxT": R ranks of T threads each.
       threads=1
       if [[ "$ranks" == *x* ]]; then threads=${ranks#*x}; ranks=${ranks%x*}; fi
@@ -105,7 +115,7 @@ for case in "${all_cases[@]}"; do
         binaries+=("$base_bin")
       fi
       for b in "${binaries[@]}"; do
-        tag="$ranks"
+        tag="$ranks$tag_suffix"
         [[ "$threads" != 1 ]] && tag="${ranks}x$threads"
         [[ "$b" == "$base_bin" ]] && tag="base"
         echo "running $name on $ranks rank(s) x $threads thread(s)$([[ $tag == base ]] && echo " with $base_rev"), repeat $k" >&2
@@ -113,7 +123,7 @@ for case in "${all_cases[@]}"; do
         started=$(date +%s.%N)
         # Peak RSS per rank: GNU time around each rank, one line each.
         if ! RUST_LOG=info mpirun -n "$ranks" /usr/bin/time -a -o "$out.rss" -f "%M" \
-            "$b" "$scene" "${sets[@]}" "${thread_args[@]}" --output "$out" > "$out.log" 2>&1; then
+            "$b" "$scene" "${sets[@]}" "${exchange_args[@]}" "${thread_args[@]}" --output "$out" > "$out.log" 2>&1; then
           echo "bench: $name on $ranks rank(s) failed; its log:" >&2
           cat "$out.log" >&2
           exit 1
@@ -196,7 +206,7 @@ names = []
 for (name, _) in runs:
     if name not in names:
         names.append(name)
-ORDER = ["0", "1", "2", "1x2", "base"]
+ORDER = ["0", "1", "2", "2a", "1x2", "base"]
 rows, memory = [], []
 header = ("| case | particles | ranks x threads | ms/step | particle-steps/s | pairs/s | comm % | search % | pass 1 % | pass 3 % | rest % | rebuilds | busy max/mean | speed-up |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -211,6 +221,8 @@ for name in names:
         speedup = ""
         if tag == "2" and one in runs:
             speedup = f"2 ranks {med(one, 'wall') / med(k, 'wall'):.2f}"
+        if tag == "2a" and (name, "2") in runs:
+            speedup = f"partner exchanges {med(k, 'wall') / med((name, '2'), 'wall'):.3f}x faster"
         if tag == "1x2" and one in runs:
             two = (name, "2")
             speedup = f"2 threads {med(one, 'wall') / med(k, 'wall'):.2f}"
@@ -221,7 +233,7 @@ for name in names:
         pair_base = (name.removesuffix("-pair"), "1")
         if tag == "0" and pair_base in runs:
             speedup = f"ceiling {2 * med(pair_base, 'wall') / med(k, 'wall'):.2f}"
-        shown = {"0": "2 x 1 at once", "1": "1 x 1", "2": "2 x 1", "1x2": "1 x 2", "base": f"1 x 1, {base_rev}"}[tag]
+        shown = {"0": "2 x 1 at once", "1": "1 x 1", "2": "2 x 1", "2a": "2 x 1, all-to-all", "1x2": "1 x 2", "base": f"1 x 1, {base_rev}"}[tag]
         rows.append(f"| {name} | {runs[k][0]['n']} | {shown} | {ms:.1f} | {med(k, 'rate'):.3e} | {med(k, 'pairs'):.3e} | "
                     f"{share(k, 'communication'):.1f} | {share(k, 'neighbour search'):.1f} | {share(k, 'pass 1 (densities)'):.1f} | "
                     f"{share(k, 'pass 3 (forces)'):.1f} | {rest(k):.1f} | "
