@@ -5,8 +5,9 @@
 //!
 //! - scratch directories and the shipped scenes;
 //! - starting processes: the `dropmpi` binary itself, `mpirun -n K dropmpi`
-//!   under a timeout, `h5diff`; all through `output`/`spawn`, which hold
-//!   off while a test has an HDF5 file open for writing (`no_children`);
+//!   under a timeout (the launcher from `DROPMPI_MPIRUN`, default `mpirun`),
+//!   `h5diff`; all through `output`/`spawn`, which hold off while a test has
+//!   an HDF5 file open for writing (`no_children`);
 //! - reading a run back: the snapshot files, one snapshot's datasets, the
 //!   diagnostics.csv columns (through `dropmpi::io::csv::read_columns`);
 //! - the relaxed-drop cache switch of the whole-run tests (`RELAX_CACHE`);
@@ -99,7 +100,7 @@ pub fn spawn(cmd: &mut Command) -> Child {
     let _starting = STARTING.read().unwrap_or_else(|e| e.into_inner());
     cmd.spawn().unwrap_or_else(|e| {
         panic!(
-            "cannot start {:?}: {e} (mpirun, h5diff: scripts/setup.sh)",
+            "cannot start {:?}: {e} (mpirun, h5diff: scripts/setup.sh; DROPMPI_MPIRUN: scripts/mpi-env.sh)",
             cmd.get_program()
         )
     })
@@ -116,10 +117,32 @@ pub fn dropmpi<S: AsRef<OsStr>>(args: impl IntoIterator<Item = S>) -> Output {
     output(Command::new(BIN).args(args).env("RUST_LOG", "warn"))
 }
 
-/// The `timeout 300 mpirun -n RANKS dropmpi ARGS...` command, `RUST_LOG=warn`.
+/// The launcher the jobs start with: `DROPMPI_MPIRUN`, a program and its
+/// extra arguments split on whitespace (`scripts/mpi-env.sh openmpi` sets
+/// `mpirun.openmpi --oversubscribe`), or `mpirun` when it is unset or blank.
+pub fn launcher() -> &'static [String] {
+    static LAUNCHER: OnceLock<Vec<String>> = OnceLock::new();
+    LAUNCHER.get_or_init(|| {
+        let words: Vec<String> = std::env::var("DROPMPI_MPIRUN")
+            .unwrap_or_default()
+            .split_whitespace()
+            .map(String::from)
+            .collect();
+        if words.is_empty() {
+            vec!["mpirun".to_string()]
+        } else {
+            words
+        }
+    })
+}
+
+/// The `timeout 300 LAUNCHER -n RANKS dropmpi ARGS...` command (`launcher`:
+/// `mpirun` by default), `RUST_LOG=warn`.
 pub fn mpirun<S: AsRef<OsStr>>(ranks: usize, args: impl IntoIterator<Item = S>) -> Command {
     let mut cmd = Command::new("timeout");
-    cmd.args([TIMEOUT_SECONDS, "mpirun", "-n", &ranks.to_string(), BIN])
+    cmd.arg(TIMEOUT_SECONDS)
+        .args(launcher())
+        .args(["-n", &ranks.to_string(), BIN])
         .args(args)
         .env("RUST_LOG", "warn");
     cmd
