@@ -25,9 +25,11 @@ write=0
 [[ "${1:-}" == "--write" ]] && write=1
 repeats="${REPEATS:-3}"
 export HDF5_DIR="${HDF5_DIR:-/usr/lib/x86_64-linux-gnu/hdf5/mpich}"
-command -v mpirun >/dev/null || scripts/setup.sh
+# The launcher: DROPMPI_MPIRUN (program and flags; scripts/mpi-env.sh sets it), default mpirun.
+read -ra mpirun <<< "${DROPMPI_MPIRUN:-mpirun}"
+command -v "${mpirun[0]}" >/dev/null || scripts/setup.sh
 cargo build --release --locked --quiet
-bin=target/release/dropmpi
+bin="${CARGO_TARGET_DIR:-target}/release/dropmpi"
 work=$(mktemp -d)
 base_tree=""
 cleanup() {
@@ -112,7 +114,7 @@ for case in "${all_cases[@]}"; do
         rm -rf "$out" "$out.rss"
         started=$(date +%s.%N)
         # Peak RSS per rank: GNU time around each rank, one line each.
-        if ! RUST_LOG=info mpirun -n "$ranks" /usr/bin/time -a -o "$out.rss" -f "%M" \
+        if ! RUST_LOG=info "${mpirun[@]}" -n "$ranks" /usr/bin/time -a -o "$out.rss" -f "%M" \
             "$b" "$scene" "${sets[@]}" "${thread_args[@]}" --output "$out" > "$out.log" 2>&1; then
           echo "bench: $name on $ranks rank(s) failed; its log:" >&2
           cat "$out.log" >&2

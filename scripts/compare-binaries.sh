@@ -17,6 +17,8 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 old=$(realpath "$1"); new=$(realpath "$2"); root=$(realpath -m "${3:-out/compare}")
 ranks_old=${RANKS_OLD:-1}; ranks_new=${RANKS_NEW:-2}
+# The launcher: DROPMPI_MPIRUN (program and flags; scripts/mpi-env.sh sets it), default mpirun.
+read -ra mpirun <<< "${DROPMPI_MPIRUN:-mpirun}"
 all_cases=(
   "formation input/formation.toml"
   "coalescence input/coalescence.toml"
@@ -48,7 +50,7 @@ run_all() { # BIN DIR RANKS
     rm -rf "${dir:?}/$name"
     start=$(date +%s)
     # shellcheck disable=SC2086
-    RUST_LOG=info mpirun -n "$ranks" "$bin" $scene $rest --output "$dir/$name" > "$dir/$name.log" 2>&1
+    RUST_LOG=info "${mpirun[@]}" -n "$ranks" "$bin" $scene $rest --output "$dir/$name" > "$dir/$name.log" 2>&1
     echo "$name: exit $?, $(( $(date +%s) - start )) s ($ranks rank(s), $bin)"
     touch "$dir/$name.done"
   done

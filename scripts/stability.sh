@@ -32,7 +32,7 @@ run() {
     rm -rf "$out"
     echo "stability: $name ($ranks rank(s))" >&2
     local started; started=$(date +%s.%N)
-    RUST_LOG=info timeout 3600 mpirun -n "$ranks" "$bin" "$scene" --output "$out" "$@" > "$out.log" 2>&1 || code=$?
+    RUST_LOG=info timeout 3600 "${mpirun[@]}" -n "$ranks" "$bin" "$scene" --output "$out" "$@" > "$out.log" 2>&1 || code=$?
     seconds=$(echo "$(date +%s.%N) $started" | awk '{printf "%.1f", $1 - $2}')
     echo "$code $seconds" > "$out.run"
   fi

@@ -45,7 +45,7 @@ run() {
     : > "$out.log"
   fi
   local started; started=$(date +%s.%N)
-  if ! RUST_LOG=info mpirun -n "$ranks" "$bin" "$scene" --output "$out" "$@" ${restart[@]+"${restart[@]}"} >> "$out.log" 2>&1; then
+  if ! RUST_LOG=info "${mpirun[@]}" -n "$ranks" "$bin" "$scene" --output "$out" "$@" ${restart[@]+"${restart[@]}"} >> "$out.log" 2>&1; then
     # A run that stops (exit 3) or is refused (exit 2) is a result too; the
     # analysis reads its log.
     grep -q '^error:' "$out.log" || { cat "$out.log" >&2; exit 1; }
