@@ -221,7 +221,9 @@ fn version_names_the_commit() {
 /// `--help`, `--version`, `check`, `verify` and `analyse` work where MPI
 /// cannot start (a login node): a PMI environment pointing at no process
 /// manager makes MPI_Init fail, as the run below shows, and the other
-/// commands never call it.
+/// commands never call it. Open MPI ignores `PMI_*` (a run there starts as
+/// a singleton); a point-to-point layer it cannot find (`OMPI_MCA_pml`,
+/// which MPICH ignores) makes its MPI_Init fail instead.
 #[test]
 fn commands_other_than_a_run_need_no_mpi() {
     let dir = scratch("no_mpi");
@@ -235,6 +237,7 @@ fn commands_other_than_a_run_need_no_mpi() {
             .env("PMI_FD", "77")
             .env("PMI_RANK", "0")
             .env("PMI_SIZE", "1")
+            .env("OMPI_MCA_pml", "none-such")
             .output()
             .unwrap()
     };
