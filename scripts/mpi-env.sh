@@ -12,7 +12,8 @@
 #                     MPICC changes, so two MPIs must never share one (mpich: target/, the
 #                     default; openmpi: target/openmpi/; DROPMPI_TARGET_DIR_MPICH and
 #                     DROPMPI_TARGET_DIR_OPENMPI choose others)
-#   DROPMPI_MPIRUN    the launcher the tests and scripts start jobs with (program and flags)
+#   DROPMPI_MPIRUN    the launcher the tests and scripts start jobs with (program and flags:
+#                     mpirun.mpich; mpirun.openmpi --oversubscribe --quiet)
 #   PATH              first CARGO_TARGET_DIR/release (that build's dropmpi) and a directory
 #                     where mpirun, mpiexec and mpicc are that MPI's
 # and for Open MPI as root OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 (Open
@@ -73,8 +74,11 @@ _dropmpi_mpi_env() {
   export HDF5_DIR="$hdf5"
   export CARGO_TARGET_DIR="$target"
   if [ "$name" = openmpi ]; then
-    # More ranks than cores (the tests run up to 4 on 2 cores) needs --oversubscribe.
-    export DROPMPI_MPIRUN="$mpirun --oversubscribe"
+    # More ranks than cores (the tests run up to 4 on 2 cores) needs --oversubscribe;
+    # --quiet keeps mpirun's own notes off stderr ("N process(es) returned a non-zero
+    # exit code ..." after every exit 2, 3 or 4), where the tests expect dropmpi's lines
+    # only. It also hides mpirun's own errors: drop it to see why a launch fails.
+    export DROPMPI_MPIRUN="$mpirun --oversubscribe --quiet"
     if [ "$(id -u)" -eq 0 ]; then
       export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
     fi

@@ -31,10 +31,13 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 # Use MPICH's mpirun and mpicc even if another MPI is installed (installing
-# Open MPI makes its own the automatic choice).
+# Open MPI makes its own the automatic choice: of these, Debian 12 switched
+# the generic MPI headers and libmpi.so, and h5pcc).
 if command -v update-alternatives >/dev/null 2>&1; then
   update-alternatives --set mpi /usr/bin/mpicc.mpich >/dev/null 2>&1 || true
   update-alternatives --set mpirun /usr/bin/mpirun.mpich >/dev/null 2>&1 || true
+  update-alternatives --set mpi-x86_64-linux-gnu /usr/include/x86_64-linux-gnu/mpich >/dev/null 2>&1 || true
+  update-alternatives --set h5pcc /usr/bin/h5pcc.mpich >/dev/null 2>&1 || true
 fi
 
 if [ "$openmpi" = 1 ]; then

@@ -44,7 +44,10 @@ fi
 rm -f "$OUT/run-status"
 echo "dropmpi chain job $JOB_INDEX of at most $MAX_JOBS: $SCENE ${args[*]}"
 # srun delivers --signal to every task; with a site mpirun instead, use
-# "#SBATCH --signal=B:TERM@300" and forward it: trap 'kill -TERM $pid' TERM.
+# "#SBATCH --signal=B:TERM@300" and forward it: trap 'kill -TERM $pid' TERM
+# (Open MPI's mpirun then needs OMPI_MCA_odls_base_sigkill_timeout=135 or so:
+# it passes SIGTERM on that many seconds late and kills as many seconds
+# after; the default 1 s does not fit a checkpoint. docs/cluster.md).
 RUST_LOG=${RUST_LOG:-info} srun --mpi="$SRUN_MPI" --cpus-per-task="$THREADS" dropmpi "$SCENE" "${args[@]}" &
 pid=$!
 wait $pid
