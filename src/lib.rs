@@ -17,6 +17,7 @@ pub mod neighbors;
 pub mod particles;
 pub mod physics;
 pub mod run;
+pub mod scaling;
 pub mod scene;
 pub mod setup;
 pub mod signals;

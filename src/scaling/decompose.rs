@@ -1,0 +1,359 @@
+//! Loads per rank of a decomposition: the particles each rank owns, their
+//! work, and the ghosts each rank sends and receives, from the solver's own
+//! slab code. Slabs are the solver's (`WorkHistogram::balanced_slabs` and
+//! `halo_plan`, as `Simulation::rebalance` and `Decomposition::build_halo`
+//! use them); the slab grid on two axes is what the solver would need next,
+//! made of the same pieces: slabs across one axis, and inside each slab,
+//! slabs across a second axis balanced by that slab's own work.
+
+use crate::domain::exchange::halo_plan;
+use crate::domain::slabs::{Slabs, WorkHistogram};
+use crate::threads::RowBlocks;
+
+/// Particles with their work, visited in a fixed order as often as needed
+/// (the scaled drops are made again on every visit, never stored).
+pub trait Cloud {
+    fn visit(&self, f: &mut dyn FnMut([f64; 3], u64));
+}
+
+impl Cloud for Vec<([f64; 3], u64)> {
+    fn visit(&self, f: &mut dyn FnMut([f64; 3], u64)) {
+        for &(p, w) in self {
+            f(p, w);
+        }
+    }
+}
+
+/// A way of giving every position an owner rank, with its halo plan.
+pub trait Partition {
+    fn ranks(&self) -> usize;
+    fn owner(&self, p: [f64; 3]) -> usize;
+    /// For every rank, the indices of `points` (owned by `me`) it needs as
+    /// ghosts within `width`: `halo_plan` for slabs.
+    fn plan(&self, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>>;
+}
+
+impl Partition for Slabs {
+    fn ranks(&self) -> usize {
+        Slabs::ranks(self)
+    }
+
+    fn owner(&self, p: [f64; 3]) -> usize {
+        Slabs::owner(self, p[self.axis])
+    }
+
+    fn plan(&self, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
+        let coordinates: Vec<f64> = points.iter().map(|p| p[self.axis]).collect();
+        halo_plan(self, me, width, &coordinates)
+    }
+}
+
+/// The lowest and highest coordinate along `axis`.
+fn extent(cloud: &dyn Cloud, axis: usize) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    cloud.visit(&mut |p, _| {
+        lo = lo.min(p[axis]);
+        hi = hi.max(p[axis]);
+    });
+    if lo > hi {
+        (0.0, 1.0)
+    } else {
+        (lo, hi)
+    }
+}
+
+/// The work histogram the solver would make of these particles (bins of
+/// `WorkHistogram::for_faces` over their extent), and its balanced slabs.
+pub fn balanced_slabs(cloud: &dyn Cloud, axis: usize, ranks: usize, halo_width: f64) -> Slabs {
+    let (lo, hi) = extent(cloud, axis);
+    let mut histogram = WorkHistogram::for_faces(lo, hi, halo_width);
+    cloud.visit(&mut |p, w| histogram.add(p[axis], w));
+    histogram.balanced_slabs(axis, ranks)
+}
+
+/// Slabs across `across`, each cut into slabs across `within` balanced by
+/// its own work: rank `column * per_column + k` owns slab k of column
+/// `column`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SlabGrid {
+    pub across: Slabs,
+    pub within: Vec<Slabs>,
+}
+
+impl SlabGrid {
+    pub fn balanced(cloud: &dyn Cloud, axes: [usize; 2], shape: [usize; 2], halo_width: f64) -> Self {
+        let across = balanced_slabs(cloud, axes[0], shape[0], halo_width);
+        let (lo, hi) = extent(cloud, axes[1]);
+        let mut histograms = vec![WorkHistogram::for_faces(lo, hi, halo_width); shape[0]];
+        cloud.visit(&mut |p, w| histograms[across.owner(p[axes[0]])].add(p[axes[1]], w));
+        let within = histograms.iter().map(|h| h.balanced_slabs(axes[1], shape[1])).collect();
+        Self { across, within }
+    }
+
+    fn per_column(&self) -> usize {
+        self.within.first().map_or(1, Slabs::ranks)
+    }
+
+    /// Every rank whose box, widened by `width` on every side, holds `p`.
+    pub fn ranks_within(&self, p: [f64; 3], width: f64) -> impl Iterator<Item = usize> + '_ {
+        let per = self.per_column();
+        self.across.ranks_within(p[self.across.axis], width).flat_map(move |c| {
+            let within = &self.within[c];
+            within.ranks_within(p[within.axis], width).map(move |k| c * per + k)
+        })
+    }
+}
+
+impl Partition for SlabGrid {
+    fn ranks(&self) -> usize {
+        self.across.ranks() * self.per_column()
+    }
+
+    fn owner(&self, p: [f64; 3]) -> usize {
+        let c = self.across.owner(p[self.across.axis]);
+        let within = &self.within[c];
+        c * self.per_column() + within.owner(p[within.axis])
+    }
+
+    fn plan(&self, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
+        grid_halo_plan(self, me, width, points)
+    }
+}
+
+/// `halo_plan` for a slab grid: every owned particle goes to each other
+/// rank whose box, widened by `width`, holds it.
+pub fn grid_halo_plan(grid: &SlabGrid, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
+    let mut send = vec![Vec::new(); grid.ranks()];
+    for (i, &p) in points.iter().enumerate() {
+        for r in grid.ranks_within(p, width) {
+            if r != me {
+                send[r].push(i as u32);
+            }
+        }
+    }
+    send
+}
+
+/// One rank's share of a decomposition.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct RankLoad {
+    pub owned: u64,
+    pub work: u64,
+    /// Ghosts this rank holds: copies it receives in every halo exchange.
+    pub ghosts_in: u64,
+    /// Copies of its particles it sends in every halo exchange.
+    pub ghosts_out: u64,
+    /// Ranks it receives ghosts from.
+    pub partners_in: u32,
+    /// Ranks it sends ghosts to.
+    pub partners_out: u32,
+}
+
+/// The loads of every rank, and the work of the busiest rank's particles
+/// (in visit order) for its thread blocks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Loads {
+    pub ranks: Vec<RankLoad>,
+    pub busiest: usize,
+    pub busiest_rows: Vec<u64>,
+}
+
+/// Halo plans are made for this many buffered particles at a time: the
+/// plan of a rank is the union of the plans of its particles, so it can be
+/// made in pieces without holding 100M positions.
+const CHUNK: usize = 1 << 21;
+
+/// The loads of `partition` over `cloud` with ghosts within `width`.
+pub fn loads(cloud: &dyn Cloud, partition: &dyn Partition, width: f64) -> Loads {
+    let n = partition.ranks();
+    let mut ranks = vec![RankLoad::default(); n];
+    cloud.visit(&mut |p, w| {
+        let r = &mut ranks[partition.owner(p)];
+        r.owned += 1;
+        r.work += w;
+    });
+    let busiest = (0..n)
+        .max_by_key(|&r| (ranks[r].work, std::cmp::Reverse(r)))
+        .unwrap_or(0);
+    // pairs[from * n + to]: ghosts `from` sends `to` per exchange.
+    let mut pairs = vec![0u64; n * n];
+    let mut buckets: Vec<Vec<[f64; 3]>> = vec![Vec::new(); n];
+    let mut buffered = 0;
+    let mut flush = |buckets: &mut Vec<Vec<[f64; 3]>>| {
+        for (from, bucket) in buckets.iter_mut().enumerate() {
+            if bucket.is_empty() {
+                continue;
+            }
+            for (to, list) in partition.plan(from, width, bucket).iter().enumerate() {
+                pairs[from * n + to] += list.len() as u64;
+            }
+            bucket.clear();
+        }
+    };
+    let mut busiest_rows = Vec::new();
+    cloud.visit(&mut |p, w| {
+        let r = partition.owner(p);
+        if r == busiest {
+            busiest_rows.push(w);
+        }
+        buckets[r].push(p);
+        buffered += 1;
+        if buffered == CHUNK {
+            flush(&mut buckets);
+            buffered = 0;
+        }
+    });
+    flush(&mut buckets);
+    for from in 0..n {
+        for to in 0..n {
+            let g = pairs[from * n + to];
+            if g > 0 {
+                ranks[from].ghosts_out += g;
+                ranks[from].partners_out += 1;
+                ranks[to].ghosts_in += g;
+                ranks[to].partners_in += 1;
+            }
+        }
+    }
+    Loads {
+        ranks,
+        busiest,
+        busiest_rows,
+    }
+}
+
+/// The busiest thread's work over the mean when `RowBlocks::balanced`
+/// splits these rows among `threads` (1: even).
+pub fn thread_imbalance(rows: &[u64], threads: usize) -> f64 {
+    let blocks = RowBlocks::balanced(threads, rows.len(), |i| rows[i]);
+    let total: u64 = rows.iter().sum();
+    if total == 0 {
+        return 1.0;
+    }
+    let most = blocks
+        .blocks()
+        .iter()
+        .map(|b| rows[b.clone()].iter().sum::<u64>())
+        .max()
+        .unwrap_or(0);
+    most as f64 * threads as f64 / total as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Unit work at x = 0.5, 1.5, ..., 9.5 (one particle each), y = z = 0.
+    fn row_of_ten() -> Vec<([f64; 3], u64)> {
+        (0..10).map(|k| ([k as f64 + 0.5, 0.0, 0.0], 1)).collect()
+    }
+
+    #[test]
+    fn slab_loads_count_the_ghosts_halo_plan_sends() {
+        // Two slabs of five particles each, face at x = 5 (bins of 0.5 / 32
+        // put it at the first bin edge after x = 4.5). Width 2.2: rank 0
+        // sends x = 3.5, 4.5 (within 2.2 below the face), rank 1 sends
+        // x = 5.5, 6.5.
+        let cloud = row_of_ten();
+        let slabs = balanced_slabs(&cloud, 0, 2, 16.0);
+        assert_eq!(slabs.faces.len(), 3);
+        let face = slabs.faces[1];
+        assert!(face > 4.5 && face <= 5.5, "{face}");
+        let l = loads(&cloud, &slabs, 2.2);
+        assert_eq!(l.ranks[0].owned, 5);
+        assert_eq!(l.ranks[1].work, 5);
+        let expected = RankLoad {
+            owned: 5,
+            work: 5,
+            ghosts_in: 2,
+            ghosts_out: 2,
+            partners_in: 1,
+            partners_out: 1,
+        };
+        assert_eq!(l.ranks, vec![expected.clone(), expected]);
+        // The work breaks the tie for the busiest rank: the lowest.
+        assert_eq!(l.busiest, 0);
+        assert_eq!(l.busiest_rows, vec![1; 5]);
+    }
+
+    #[test]
+    fn thin_slabs_send_ghosts_to_every_rank_within_the_halo() {
+        // Five slabs of two particles (2 wide) and a halo of 3: a middle
+        // rank's particles go to two ranks each side (3 > 2), the
+        // outermost particles to one fewer.
+        let cloud = row_of_ten();
+        let slabs = balanced_slabs(&cloud, 0, 5, 16.0);
+        let l = loads(&cloud, &slabs, 3.0);
+        let ghosts: Vec<u64> = l.ranks.iter().map(|r| r.ghosts_in).collect();
+        // Rank 0 [0, 2): ghosts from x in [2, 5): 2.5, 3.5, 4.5 -> 3.
+        // Rank 2 [4, 6): x in [1, 4) and [6, 9): 6.
+        assert_eq!(ghosts, vec![3, 5, 6, 5, 3]);
+        let partners: Vec<u32> = l.ranks.iter().map(|r| r.partners_in).collect();
+        assert_eq!(partners, vec![2, 3, 4, 3, 2]);
+        let sent: u64 = l.ranks.iter().map(|r| r.ghosts_out).sum();
+        assert_eq!(sent, 22);
+    }
+
+    #[test]
+    fn a_grid_of_one_column_is_the_slabs() {
+        let mut cloud = Vec::new();
+        for k in 0..200u64 {
+            let x = (k * 37 % 200) as f64 * 0.1;
+            let z = (k * 91 % 200) as f64 * 0.05;
+            cloud.push(([x, 0.0, z], 1 + k % 7));
+        }
+        let slabs = balanced_slabs(&cloud, 0, 4, 1.0);
+        let grid = SlabGrid::balanced(&cloud, [0, 2], [4, 1], 1.0);
+        assert_eq!(grid.across, slabs);
+        assert_eq!(loads(&cloud, &grid, 1.0), loads(&cloud, &slabs, 1.0));
+        let points: Vec<[f64; 3]> = cloud.iter().map(|c| c.0).collect();
+        for me in 0..4 {
+            let mine: Vec<[f64; 3]> = points
+                .iter()
+                .copied()
+                .filter(|&p| Partition::owner(&slabs, p) == me)
+                .collect();
+            assert_eq!(grid_halo_plan(&grid, me, 1.0, &mine), slabs.plan(me, 1.0, &mine));
+        }
+    }
+
+    #[test]
+    fn a_two_by_two_grid_sends_corners_to_the_diagonal_rank() {
+        // Unit work on a 10 x 10 lattice in x-z: four ranks of 25.
+        let mut cloud = Vec::new();
+        for i in 0..10 {
+            for k in 0..10 {
+                cloud.push(([i as f64 + 0.5, 0.0, k as f64 + 0.5], 1));
+            }
+        }
+        let grid = SlabGrid::balanced(&cloud, [0, 2], [2, 2], 16.0);
+        assert_eq!(grid.ranks(), 4);
+        let l = loads(&cloud, &grid, 1.2);
+        // A rank's box is 5 x 5; the particles within 1.2 of another box:
+        // its row and column next to the faces (5 + 5 - 1 = 9 particles),
+        // of which 5 go across x, 5 across z and 1 (the corner) diagonally.
+        for r in &l.ranks {
+            assert_eq!((r.owned, r.work), (25, 25));
+            assert_eq!(r.ghosts_in, 11);
+            assert_eq!(r.partners_in, 3);
+        }
+        assert_eq!(grid.owner([0.5, 0.0, 9.5]), 1);
+        assert_eq!(
+            grid.ranks_within([4.5, 0.0, 4.5], 1.2).collect::<Vec<_>>(),
+            vec![0, 1, 2, 3]
+        );
+    }
+
+    #[test]
+    fn thread_blocks_of_unequal_rows() {
+        assert_eq!(thread_imbalance(&[5; 100], 1), 1.0);
+        assert_eq!(thread_imbalance(&[5; 100], 4), 1.0);
+        // One heavy row among light ones: its block cannot be split.
+        let mut rows = vec![1u64; 99];
+        rows.push(301);
+        // Weights (cost + 1) 2 x 99 and 302, total 500: block 1 closes at
+        // 126 (row 62), block 2 only at the heavy row, so rows 63..100 hold
+        // 36 + 301 = 337 of the 400, against a mean of 100 for 4 threads.
+        assert_eq!(thread_imbalance(&rows, 4), 3.37);
+    }
+}
