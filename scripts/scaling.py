@@ -152,6 +152,7 @@ def parse_log(path):
                   text)
     ranks = int(re.search(r"dimension 3, (\d+) rank", text).group(1))
     busy = wall * (share["search"] + share["pass1"] + share["pass2"] + share["pass3"])
+    search = wall * share["search"]
     # pairs/s counts every force evaluation of the run since its set-up:
     # Simulation::new evaluates once, and once more after the first
     # rebalance on more than one rank; the timers count the loop only.
@@ -159,7 +160,8 @@ def parse_log(path):
     entries = pairs_rate * wall / (steps + setup_evaluations)
     return {
         "ranks": ranks, "n": n, "fluid": fluid, "steps": steps, "wall": wall,
-        "step_s": wall / steps, "busy_s": busy / steps, "comm_s": wall * share["communication"] / steps,
+        "step_s": wall / steps, "busy_s": busy / steps, "search_s": search / steps,
+        "passes_s": (busy - search) / steps, "comm_s": wall * share["communication"] / steps,
         "rest_s": wall * share["rest"] / steps, "entries_per_step": entries,
         "rebuilds_per_step": int(m.group(1)) / steps, "busy_imbalance": float(m.group(2)),
         "idle_before": float(idle.group(1)) if idle else None,
@@ -177,7 +179,8 @@ def costs(cost_dir, seconds):
     measured = {c: min(runs, key=lambda r: r["step_s"]) | {
         "repeats": len(runs), "step_s_all": sorted(r["step_s"] for r in runs)} for c, runs in logs.items()}
     one, two_threads = measured["1x1"], measured["1x2"]
-    seconds_per_work = one["busy_s"] / (one["entries_per_step"] + one["fluid"])
+    # The model's work: 1 per particle (fluid or wall) plus the list entries.
+    seconds_per_work = one["busy_s"] / (one["entries_per_step"] + one["n"])
     # Amdahl: busy(2 threads) = busy(1) (f + (1 - f) / 2).
     serial_fraction = min(1.0, max(0.0, 2 * two_threads["busy_s"] / one["busy_s"] - 1))
     pings = [json.load(open(os.path.join(cost_dir, n))) for n in sorted(os.listdir(cost_dir))
@@ -237,7 +240,7 @@ def figure(rows, factors, labels, path):
     import matplotlib.pyplot as plt
 
     all_cores = sorted({int(r["cores"]) for r in rows})
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.0), sharey=True)
     for ax, key, title in [(axes[0], "efficiency", "per-byte cost as measured (shared memory)"),
                            (axes[1], "efficiency_bytes_x10", "per-byte cost x 10")]:
         for i, m in enumerate(factors):
@@ -254,9 +257,10 @@ def figure(rows, factors, labels, path):
         ax.set_ylim(0, 1.05)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("predicted efficiency")
-    axes[1].legend(fontsize=7, loc="lower left")
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle("3D impact at its maximum spread: predicted efficiency (scripts/scaling.sh)", fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     fig.savefig(path, dpi=100)
 
 
@@ -268,7 +272,8 @@ def report(root, doc_path, fig_path, seconds, reuse):
     run_rows = read_csv(os.path.join(root, "model-run.csv"))
     check = read_csv(os.path.join(root, "work-check.csv"))
     model_seconds = int(open(os.path.join(root, "model-seconds")).read())
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    commit = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True,
+                            text=True).stdout.strip()
     today = datetime.date.today().isoformat()
     factors = [f["factor"] for f in summary["factors"]]
     n_of = {f["factor"]: f["n_fluid"] for f in summary["factors"]}
@@ -387,6 +392,11 @@ def report(root, doc_path, fig_path, seconds, reuse):
     w(f"| small collective, per stage | {c['reduction_latency'] * 1e6:.2f} us | the end-of-step reduction on 2"
       " ranks |")
     w("")
+    w(f"On 2 threads the neighbour search ran {m['1x1']['search_s'] / m['1x2']['search_s']:.2f} times as fast as on"
+      f" one and the passes {m['1x1']['passes_s'] / m['1x2']['passes_s']:.2f} times (the lists were rebuilt every"
+      f" {1 / c['rebuilds_per_step']:.1f} steps); f is their mix, and what keeps threads from replacing ranks"
+      " one for one.")
+    w("")
     w("**The per-byte cost is measured through shared memory between two processes on one node.** A cluster's"
       " interconnect differs: its bandwidth per rank is the node's link shared by all the ranks on it, and its"
       " latency is larger; the columns with the per-byte cost x 10 and x 100 show how much the answer depends on"
@@ -487,7 +497,8 @@ def report(root, doc_path, fig_path, seconds, reuse):
     w("| costs | slabs: P x T | efficiency | grid: Px x Pz x T | efficiency |")
     w("|---|---|---|---|---|")
     for key, name in [("efficiency", "as measured"), ("efficiency_bytes_x10", "per-byte x 10"),
-                      ("efficiency_bytes_x100", "per-byte x 100"), ("efficiency_latency_x10", "latency x 10")]:
+                      ("efficiency_bytes_x100", "per-byte x 100"), ("efficiency_latency_x10", "latency x 10"),
+                      ("efficiency_threads_loss5", "threads 5 % slower per doubling")]:
         s = best_split(rows, "slabs", VERDICT_FACTOR, VERDICT_CORES, key)
         g = best_split(rows, "grid", VERDICT_FACTOR, VERDICT_CORES, key)
         w(f"| {name} | {s['ranks']} x {s['threads']} | {pct(s[key])} | {g['px']} x {g['pz']} x {g['threads']} |"
@@ -526,21 +537,44 @@ def report(root, doc_path, fig_path, seconds, reuse):
       f" per-byte cost x 10), the slab grid at {pct(vg['efficiency'])} ({vg['px']} x {vg['pz']} x"
       f" {vg['threads']}). "
       + ("By the issue's rule a second axis is needed for this case." if below else
-         "By the issue's rule no new decomposition is needed for this case: slabs with threads are enough."))
+         "By the issue's rule no new decomposition is needed for this case: the solver's slabs are enough"
+         f" ({vs['ranks']} x {vs['threads']}), though not by much, and not on an interconnect much slower per byte"
+         " than this machine's shared memory."))
     w("")
-    w("- **Why slabs stop**: a slab's ghosts are the particles within a halo width of its two faces, whatever its"
-      " thickness, so the ghost ratio grows with the number of slabs across the same extent (and every face"
-      " crossed by the halo is one more exchange partner); the faces also sit on histogram bins of 1/32 halo,"
-      " so the work imbalance grows once slabs are a few bins thick. Threads inside a rank carry the cores"
-      " further without thinner slabs, until the unthreaded rest of the step and the thread blocks limit them.")
-    w("- **Beyond**: a second axis (the slab grid above) keeps each rank's box square in the film's plane, so the"
-      " halo of a rank grows with its perimeter, not with the count of slabs: fewer ghosts and bytes at the same"
-      " rank count. Recursive coordinate bisection (cut the longest side of each box at its work median, again"
-      " and again) does the same for any shape and any rank count and balances each cut exactly, at the price of"
-      " irregular neighbours; a thick film or a drop in flight would also need the third axis. For more ranks"
-      " than the table holds, or a cluster interconnect much slower than shared memory, either needs"
-      " neighbour-only exchanges instead of the all-to-all-v over every rank the solver makes now (its cost per"
-      " call grows with P, which the model does not include).")
+    def row(dec, mf, P, T=1):
+        return [r for r in rows if r["decomposition"] == dec and int(r["factor"]) == mf and int(r["ranks"]) == P
+                and int(r["threads"]) == T][0]
+
+    ext = {f["factor"]: f["fluid_extent"] for f in summary["factors"]}
+    vP = int(vs["ranks"])
+    sl, gr = row("slabs", VERDICT_FACTOR, vP), row("grid", VERDICT_FACTOR, vP)
+    f_ = c["busy_serial_fraction"]
+    speed = {T: 1 / (f_ + (1 - f_) / T) for T in thread_counts}
+    w(f"- **Why slabs stop**: a slab's ghosts are the particles within a halo width ({summary['halo_width']}) of"
+      " its two faces, whatever its thickness, so the ghost ratio grows with the number of slabs across the same"
+      f" extent. At {labels[VERDICT_FACTOR]} particles the film is {ext[VERDICT_FACTOR][0]:.0f} wide; {vP} slabs"
+      f" are {ext[VERDICT_FACTOR][0] / vP:.1f} wide on average, and hold {float(sl['ghost_ratio_mean']):.2f}"
+      f" ghosts per owned particle (the {gr['px']} x {gr['pz']} grid: {float(gr['ghost_ratio_mean']):.2f}); the"
+      f" busiest rank receives {float(sl['ghost_bytes_max']) / 1e6:.1f} MB per step"
+      f" ({float(gr['ghost_bytes_max']) / 1e6:.1f}) from {sl['partners_max']} ranks ({gr['partners_max']}); and the"
+      " faces, on bins of 1/32 halo, leave the work"
+      f" {float(sl['imbalance']):.3f} out of balance ({float(gr['imbalance']):.3f}).")
+    w(f"- **Threads** carry slabs to more cores without thinner slabs, but the measured f = {f_:.3f} (the"
+      " neighbour search threads worst) makes a rank of T threads only "
+      + ", ".join(f"{speed[T]:.2f}" for T in thread_counts if T > 1)
+      + " times as fast as one thread for T = " + ", ".join(str(T) for T in thread_counts if T > 1)
+      + ": the best split uses few threads until the slabs are very thin, and many threads cost as much"
+      " efficiency as the thin slabs they avoid.")
+    big = max(rank_counts)
+    w(f"- **Beyond**: a second axis keeps each rank's box near square in the film's plane, so its halo grows with"
+      f" its perimeter, not with the count of slabs: at {big} ranks the grid holds "
+      + ", ".join(f"{float(row('grid', mf, big)['ghost_ratio_mean']):.2f} against"
+                  f" {float(row('slabs', mf, big)['ghost_ratio_mean']):.2f} ({labels[mf]})" for mf in factors)
+      + " ghosts per owned particle. Recursive coordinate bisection (cut the longest side of each box at its work median, again and"
+      " again) would do the same for any shape and any rank count, with every cut balanced, at the price of"
+      " irregular neighbours; a thick film or a drop in flight would also need the third axis. Past a few"
+      " hundred ranks either needs neighbour-only exchanges instead of the all-to-all-v over every rank the"
+      " solver makes now (its cost per call grows with P, which the model does not include).")
     w("")
     w("What the model leaves out: the migration's bytes at rebuilds (the few particles that change rank), the"
       " all-to-all-v's per-call cost that grows with the rank count, the neighbour search over ghost cells, the"

@@ -13,8 +13,8 @@
 #      grid on two axes, P = 16..1024 ranks x T = 1..16 threads);
 #   4. docs/scaling.md and docs/figures/scaling-efficiency.png.
 #
-#   scripts/scaling.sh           everything (about an hour on 2 cores)
-#   REUSE=1 scripts/scaling.sh   reuse the impact run and the measured costs
+#   scripts/scaling.sh           everything (about 40 minutes on 2 cores)
+#   REUSE=1 scripts/scaling.sh   reuse the impact run and the cost runs (their logs)
 #                                (a stopped impact run resumes from its checkpoint)
 #   REPEATS=5 scripts/scaling.sh more repeats of the cost runs (default 3)
 set -euo pipefail
@@ -89,7 +89,7 @@ else
   # nearest it to $root/max-checkpoint.h5 (the others are deleted).
   $py scripts/scaling.py locate "$root/analysis.json" "$run" "$(cat "$root/run-seconds")" "$root/max-checkpoint.h5" \
     > "$root/run.json"
-  rm -f "$root/costs.json"
+  rm -rf "$root/costs.json" "$root/cost"
 fi
 snapshot=$($py -c "import json, sys; print(json.load(open(sys.argv[1]))['snapshot'])" "$root/run.json")
 echo "scaling: the maximum spread is $snapshot" >&2
@@ -98,8 +98,9 @@ echo "scaling: the maximum spread is $snapshot" >&2
 # Each cost run waits (up to 5 minutes) for the machine to be mostly idle
 # (scaling.py quiet): other work on the 2 shared cores only slows a run, so
 # the costs are taken from the fastest repeat.
-if [[ "$reuse" == 1 && -f "$root/costs.json" ]]; then
-  echo "scaling: reusing the measured costs ($root/costs.json)" >&2
+if [[ "$reuse" == 1 && -f "$root/cost/seconds" ]]; then
+  echo "scaling: reusing the cost runs ($root/cost)" >&2
+  $py scripts/scaling.py costs "$root/cost" "$(cat "$root/cost/seconds")" > "$root/costs.json"
 else
   costs_started=$(date +%s)
   rm -rf "$root/cost"
@@ -136,7 +137,8 @@ else
     echo "scaling: the exchange between 2 ranks, repeat $k (machine $idle idle)" >&2
     mpirun -n 2 "$model" ping > "$root/cost/ping-$k.json"
   done
-  $py scripts/scaling.py costs "$root/cost" "$(( $(date +%s) - costs_started ))" > "$root/costs.json"
+  echo "$(( $(date +%s) - costs_started ))" > "$root/cost/seconds"
+  $py scripts/scaling.py costs "$root/cost" "$(cat "$root/cost/seconds")" > "$root/costs.json"
 fi
 
 # ---- 3. the model ----

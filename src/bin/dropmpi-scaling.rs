@@ -221,10 +221,18 @@ fn model(raw: &[String]) -> Result<(), String> {
             work: &work,
         };
         let total_work: u64 = work.iter().map(|&w| u64::from(w)).sum();
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        scaling.for_each_fluid(&run.parents, |p| {
+            for d in 0..3 {
+                lo[d] = lo[d].min(p[d]);
+                hi[d] = hi[d].max(p[d]);
+            }
+        });
+        let extent: Vec<f64> = (0..3).map(|d| hi[d] - lo[d]).collect();
         summaries.push(serde_json::json!({
             "factor": m, "n_fluid": n_fluid, "n_wall": n_wall, "work_total": total_work,
             "work_per_fluid": (total_work as f64 - n_wall as f64) / n_fluid.max(1) as f64,
-            "work_seconds": work_seconds,
+            "work_seconds": work_seconds, "fluid_extent": extent,
         }));
         for &ranks in &rank_counts {
             let shape = grid_shape(ranks);
