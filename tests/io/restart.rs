@@ -74,21 +74,31 @@ fn first_part(ranks: usize) -> &'static Path {
     })
 }
 
+/// The short coalescence run straight to step 300 on 1 rank, once per test
+/// binary: what every restart below must end with.
+fn straight_300() -> &'static Path {
+    static RUN: OnceLock<PathBuf> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let out = scratch("straight").join("out");
+        run_expecting(
+            1,
+            &scene("coalescence.toml"),
+            &with(COALESCENCE, &["run.steps=300"]),
+            &out,
+            &[],
+            0,
+        );
+        out
+    })
+}
+
 /// 300 steps straight against 150 steps (checkpoint at the first rebuild
 /// after step 100), then a restart to 300: first on the same rank count,
 /// then with a different one after the restart.
 #[test]
 fn restart_continues_bit_for_bit_on_any_rank_count() {
     let dir = scratch("bits");
-    let straight = dir.join("straight");
-    run_expecting(
-        1,
-        &scene("coalescence.toml"),
-        &with(COALESCENCE, &["run.steps=300"]),
-        &straight,
-        &[],
-        0,
-    );
+    let straight = straight_300();
     for (first, second) in [(2, 2), (2, 1), (1, 3)] {
         let out = dir.join(format!("n{first}-n{second}"));
         support::copy_dir(first_part(first), &out);
@@ -103,7 +113,7 @@ fn restart_continues_bit_for_bit_on_any_rank_count() {
             &["--restart", &ckpt],
             0,
         );
-        assert_same_end(&straight, &out, at, &format!("{first} rank(s), restart on {second}"));
+        assert_same_end(straight, &out, at, &format!("{first} rank(s), restart on {second}"));
         // The ParaView time series lists every snapshot, from both parts.
         let series = std::fs::read_to_string(out.join("snapshots/snapshots.xmf")).unwrap();
         let h5 = snapshot_names(&out).iter().filter(|n| n.ends_with(".h5")).count();
@@ -286,15 +296,7 @@ fn a_distributed_restart_refuses_damage_in_any_ranks_block() {
 #[test]
 fn restarts_chain_2_then_1_then_3_ranks_with_threads() {
     let dir = scratch("chain");
-    let straight = dir.join("straight");
-    run_expecting(
-        1,
-        &scene("coalescence.toml"),
-        &with(COALESCENCE, &["run.steps=300"]),
-        &straight,
-        &[],
-        0,
-    );
+    let straight = straight_300();
     let out = dir.join("chain");
     run_expecting(
         2,
@@ -327,7 +329,7 @@ fn restarts_chain_2_then_1_then_3_ranks_with_threads() {
         &["--restart", &ckpt],
         0,
     );
-    assert_same_end(&straight, &out, first, "2 ranks x 2 threads, then 1 x 3, then 3 x 1");
+    assert_same_end(straight, &out, first, "2 ranks x 2 threads, then 1 x 3, then 3 x 1");
 }
 
 /// A run whose particles were excluded (`domain.escape = "exclude"`: frozen
