@@ -6,7 +6,8 @@
 # table quotes medians, and the speed-up is the ratio of the medians of the
 # same run of this script (the machine is shared and noisy).
 #
-# Rank lists name ranks, or ranks x threads ("1x2": one rank of two threads);
+# Rank lists name ranks, or ranks x threads ("1x2": one rank of two threads),
+# run in a rotated order each repeat;
 # "2a" is 2 ranks with decomposition.exchange = "all_to_all" (the default
 # "partners" sends point to point: the two paths measured side by side).
 # With BASE=REV (a commit), that commit is built in a scratch worktree and
@@ -74,8 +75,16 @@ for case in "${all_cases[@]}"; do
   [[ " $selected " == *" $name "* ]] || continue
   # Repeats outside, rank counts inside: the configurations of a case take
   # turns, so a noisy minute of the shared machine falls on all of them.
+  configs=(${rank_list//,/ })
   for ((k = 1; k <= repeats; k++)); do
-    for ranks in ${rank_list//,/ }; do
+    # Each repeat starts one configuration later, so none always runs right
+    # after the same other one (an order effect of the shared machine would
+    # otherwise look like a difference between them).
+    order=()
+    for ((c = 0; c < ${#configs[@]}; c++)); do
+      order+=("${configs[$(((c + k - 1) % ${#configs[@]}))]}")
+    done
+    for ranks in "${order[@]}"; do
       out="$work/$name-$ranks-$k"
       sets=(--set "run.steps=$steps")
       for o in $overrides; do sets+=(--set "$o"); done
