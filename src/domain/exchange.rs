@@ -131,9 +131,21 @@ pub fn unpack_owned<const D: usize>(rec: &[f64], p: &mut Particles<D>) {
 /// into `coordinates`, the positions along the split axis) it needs as
 /// ghosts, in index order. Pure, so it is tested without MPI.
 pub fn halo_plan(slabs: &Slabs, me: usize, width: f64, coordinates: &[f64]) -> Vec<Vec<u32>> {
-    let mut send = vec![Vec::new(); slabs.ranks()];
-    for (i, &x) in coordinates.iter().enumerate() {
-        for r in slabs.ranks_within(x, width) {
+    plan_by(slabs.ranks(), me, coordinates, |&x| slabs.ranks_within(x, width))
+}
+
+/// The halo plan of rank `me` for any decomposition of `ranks` ranks:
+/// particle i goes to every rank of `ranks_within(point i)` but `me`, in
+/// index order (the slabs here; the model's slab grid, `scaling::decompose`).
+pub fn plan_by<P, I: IntoIterator<Item = usize>>(
+    ranks: usize,
+    me: usize,
+    points: &[P],
+    ranks_within: impl Fn(&P) -> I,
+) -> Vec<Vec<u32>> {
+    let mut send = vec![Vec::new(); ranks];
+    for (i, p) in points.iter().enumerate() {
+        for r in ranks_within(p) {
             if r != me {
                 send[r].push(i as u32);
             }

@@ -123,15 +123,7 @@ impl Partition for SlabGrid {
 /// `halo_plan` for a slab grid: every owned particle goes to each other
 /// rank whose box, widened by `width`, holds it.
 pub fn grid_halo_plan(grid: &SlabGrid, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
-    let mut send = vec![Vec::new(); grid.ranks()];
-    for (i, &p) in points.iter().enumerate() {
-        for r in grid.ranks_within(p, width) {
-            if r != me {
-                send[r].push(i as u32);
-            }
-        }
-    }
-    send
+    crate::domain::exchange::plan_by(grid.ranks(), me, points, |&p| grid.ranks_within(p, width))
 }
 
 /// One rank's share of a decomposition.
