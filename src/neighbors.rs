@@ -59,18 +59,25 @@ impl Cutoffs {
 }
 
 /// Neighbour lists in compressed rows, indexed by owned particle index.
+///
+/// The rows live in segments, one per thread of the build (a block of
+/// cells each): row i is `fluid[segment[i]][start[i]..end[i]]`. Joining the
+/// segments into one array was a serial copy of the whole list at every
+/// rebuild (a fifth of a 2D build on 2 threads); a row never spans two.
 #[derive(Clone, Debug, Default)]
 pub struct NeighborList {
-    /// Row of particle i in `fluid`: `fluid[start[i]..end[i]]`. Rows are
-    /// filled cell by cell, so row i+1 need not follow row i.
+    /// The segment holding row i (its fluid and its wall part alike).
+    pub segment: Vec<u16>,
+    /// Row of particle i in its segment: `fluid[segment[i]][start[i]..end[i]]`.
+    /// Rows are filled cell by cell, so row i+1 need not follow row i.
     pub start: Vec<u32>,
     pub end: Vec<u32>,
-    /// End of the short part of row i (`fluid[start[i]..short_end[i]]` has r < h).
+    /// End of the short part of row i (`start[i]..short_end[i]` has r < h).
     pub short_end: Vec<u32>,
-    pub fluid: Vec<u32>,
+    pub fluid: Vec<Vec<u32>>,
     pub wall_start: Vec<u32>,
     pub wall_end: Vec<u32>,
-    pub wall: Vec<u32>,
+    pub wall: Vec<Vec<u32>>,
     /// Number of (i, j) entries visited, for performance reports.
     pub pairs: u64,
 }
@@ -79,26 +86,32 @@ impl NeighborList {
     /// Fluid neighbours with r < h.
     #[inline]
     pub fn short(&self, i: usize) -> &[u32] {
-        &self.fluid[self.start[i] as usize..self.short_end[i] as usize]
+        &self.fluid[self.segment[i] as usize][self.start[i] as usize..self.short_end[i] as usize]
     }
 
     /// All fluid neighbours (r < H, or r < h without long-range effects);
     /// the short ones come first.
     #[inline]
     pub fn all(&self, i: usize) -> &[u32] {
-        &self.fluid[self.start[i] as usize..self.end[i] as usize]
+        &self.fluid[self.segment[i] as usize][self.start[i] as usize..self.end[i] as usize]
     }
 
     /// The fluid neighbours after the short ones (h <= r < H when built).
     #[inline]
     pub fn long_only(&self, i: usize) -> &[u32] {
-        &self.fluid[self.short_end[i] as usize..self.end[i] as usize]
+        &self.fluid[self.segment[i] as usize][self.short_end[i] as usize..self.end[i] as usize]
     }
 
     /// Wall particles within the wall core radius.
     #[inline]
     pub fn walls(&self, i: usize) -> &[u32] {
-        &self.wall[self.wall_start[i] as usize..self.wall_end[i] as usize]
+        &self.wall[self.segment[i] as usize][self.wall_start[i] as usize..self.wall_end[i] as usize]
+    }
+
+    /// The entries of row i (fluid and wall): its work in the passes.
+    #[inline]
+    pub fn row_len(&self, i: usize) -> u32 {
+        self.end[i] - self.start[i] + self.wall_end[i] - self.wall_start[i]
     }
 }
 
@@ -129,11 +142,25 @@ pub fn cell_order<const D: usize>(particles: &Particles<D>, cutoffs: &Cutoffs, o
 }
 
 /// Build the lists for all owned fluid particles, searching owned + ghosts,
-/// on `threads` threads (the same list for any count).
+/// on `threads` threads (the same rows for any count).
 ///
 /// `origin` is the global grid anchor (the domain's lower corner) so that every
 /// rank uses the same cells.
 pub fn build<const D: usize>(
+    particles: &Particles<D>,
+    cutoffs: &Cutoffs,
+    origin: &SVector<f64, D>,
+    threads: usize,
+) -> NeighborList {
+    rebuild(NeighborList::default(), particles, cutoffs, origin, threads)
+}
+
+/// `build`, filling the segments of the `old` list again: their memory is
+/// already mapped, so the threads do not take page faults (which the kernel
+/// serialises within a process) as the rows grow, and the peak memory stays
+/// that of one list.
+pub fn rebuild<const D: usize>(
+    old: NeighborList,
     particles: &Particles<D>,
     cutoffs: &Cutoffs,
     origin: &SVector<f64, D>,
@@ -224,51 +251,80 @@ pub fn build<const D: usize>(
         stencil: &stencil,
         radii,
     };
-    // The occupied cells in blocks of about equal particle counts, one per
-    // thread; each block's rows are filled as one thread would fill them
-    // and the blocks are joined in cell order, so the list is the same
-    // array for every thread count.
-    let cell_blocks = RowBlocks::balanced(threads, runs.len(), |c| (runs[c].2 - runs[c].1) as u64);
-    let parts = map_blocks(&cell_blocks, |cells| grid.fill_rows(cells, &key_of, &range_of));
+    // The occupied cells in blocks of about equal counts of rows (owned
+    // fluid particles; cells of ghosts alone have none), one per thread.
+    // Each block's rows are filled as one thread would fill them, into a
+    // segment of its own.
+    let rows_in = |c: usize| {
+        let (_, first, last) = runs[c];
+        order[first..last]
+            .iter()
+            .filter(|o| (o.2 as usize) < n_owned && particles.kind[o.2 as usize] == Kind::Fluid)
+            .count() as u64
+    };
+    let cell_blocks = RowBlocks::balanced(threads.min(usize::from(u16::MAX)), runs.len(), rows_in);
+    let mut recycled: Vec<std::sync::Mutex<RowsOfCells>> = Vec::with_capacity(cell_blocks.threads());
+    let (mut old_fluid, mut old_wall) = (old.fluid.into_iter(), old.wall.into_iter());
+    for _ in 0..cell_blocks.threads() {
+        let mut fluid = old_fluid.next().unwrap_or_default();
+        let mut wall = old_wall.next().unwrap_or_default();
+        fluid.clear();
+        wall.clear();
+        recycled.push(std::sync::Mutex::new(RowsOfCells {
+            rows: Vec::new(),
+            fluid,
+            wall,
+        }));
+    }
+    // Segments the old list had beyond this build's threads are freed here.
+    drop((old_fluid, old_wall));
+    let block_of = |cells: &std::ops::Range<usize>| {
+        cell_blocks
+            .blocks()
+            .iter()
+            .position(|b| b.start == cells.start)
+            .expect("a block of this build")
+    };
+    let parts = map_blocks(&cell_blocks, |cells| {
+        let mut part = std::mem::take(&mut *recycled[block_of(&cells)].lock().expect("one thread per block"));
+        grid.fill_rows(cells, &key_of, &range_of, &mut part);
+        part
+    });
     let mut list = NeighborList {
-        start: vec![0; n_owned],
-        end: vec![0; n_owned],
-        short_end: vec![0; n_owned],
-        wall_start: vec![0; n_owned],
-        wall_end: vec![0; n_owned],
+        segment: old.segment,
+        start: old.start,
+        end: old.end,
+        short_end: old.short_end,
+        wall_start: old.wall_start,
+        wall_end: old.wall_end,
         ..Default::default()
     };
-    // The list is most of a rank's memory in 3D (about 1150 entries of 4
-    // bytes per particle), so it is never held twice: one block's arrays
-    // become the list's, and several are joined into one reserved array,
-    // each freed once copied.
-    let (n_fluid, n_wall) = parts
-        .iter()
-        .fold((0, 0), |(f, w), part| (f + part.fluid.len(), w + part.wall.len()));
-    let single = parts.len() == 1;
-    if !single {
-        list.fluid.reserve_exact(n_fluid);
-        list.wall.reserve_exact(n_wall);
+    for v in [
+        &mut list.start,
+        &mut list.end,
+        &mut list.short_end,
+        &mut list.wall_start,
+        &mut list.wall_end,
+    ] {
+        v.clear();
+        v.resize(n_owned, 0);
     }
-    for part in parts {
-        let (fluid0, wall0) = (list.fluid.len() as u32, list.wall.len() as u32);
+    list.segment.clear();
+    list.segment.resize(n_owned, 0);
+    for (k, part) in parts.into_iter().enumerate() {
         for row in &part.rows {
             let i = row.i as usize;
-            list.start[i] = fluid0 + row.start;
-            list.short_end[i] = fluid0 + row.short_end;
-            list.end[i] = fluid0 + row.end;
-            list.wall_start[i] = wall0 + row.wall_start;
-            list.wall_end[i] = wall0 + row.wall_end;
+            list.segment[i] = k as u16;
+            list.start[i] = row.start;
+            list.short_end[i] = row.short_end;
+            list.end[i] = row.end;
+            list.wall_start[i] = row.wall_start;
+            list.wall_end[i] = row.wall_end;
         }
-        if single {
-            list.fluid = part.fluid;
-            list.wall = part.wall;
-        } else {
-            list.fluid.extend_from_slice(&part.fluid);
-            list.wall.extend_from_slice(&part.wall);
-        }
+        list.pairs += (part.fluid.len() + part.wall.len()) as u64;
+        list.fluid.push(part.fluid);
+        list.wall.push(part.wall);
     }
-    list.pairs = (list.fluid.len() + list.wall.len()) as u64;
     list
 }
 
@@ -320,11 +376,11 @@ impl<const D: usize> Grid<'_, D> {
         cells: std::ops::Range<usize>,
         key_of: &(impl Fn(&[i64; D]) -> u64 + Sync),
         range_of: &(impl Fn(u64) -> (usize, usize) + Sync),
-    ) -> RowsOfCells {
+        out: &mut RowsOfCells,
+    ) {
         let particles = self.particles;
         let n_owned = particles.n_owned;
         let radii = self.radii;
-        let mut out = RowsOfCells::default();
         let mut long_scratch: Vec<u32> = Vec::new();
         let mut ranges: Vec<(usize, usize)> = Vec::with_capacity(self.stencil.len());
         for &(_, first, last) in &self.runs[cells] {
@@ -387,6 +443,5 @@ impl<const D: usize> Grid<'_, D> {
                 });
             }
         }
-        out
     }
 }

@@ -20,8 +20,8 @@
 ##SBATCH --account=PROJECT
 ##SBATCH --partition=PARTITION
 ##SBATCH --qos=QOS
-# SIGTERM to every task 5 minutes before the limit: time for the next
-# checkpoint boundary (at most decomposition.rebalance_every steps) and the write.
+# SIGTERM to every task 5 minutes before the limit: time for the rest of the
+# running step and the checkpoint write.
 #SBATCH --signal=TERM@300
 #SBATCH --output=dropmpi-impact3d-%j.log
 set -uo pipefail

@@ -4,10 +4,12 @@
 //!
 //! What a step needs from the last one is the state (x, v, u, mass, kind,
 //! origin), the last forces (a, du/dt: the first kick uses them), the time,
-//! the step number and the next dt. The neighbour list is not stored: a
-//! checkpoint is only taken at the end of a step after which the lists are
-//! rebuilt anyway (`Simulation::next_step_rebuilds`), so the restarted run
-//! builds them from the same positions as the run that wrote it.
+//! the step number and the next dt. The neighbour list is not stored, but
+//! the positions it was built from are (`list_position`): the order of a
+//! list depends on them, so the restart builds its lists from those
+//! positions, then puts the particles where they are. A checkpoint can so
+//! be taken at the end of any step (a SIGTERM's at the next one), not only
+//! before a rebuild, and it never changes the trajectory of the run.
 //!
 //! Written like snapshots (collective MPI-IO, one file) to `<name>.tmp`,
 //! then renamed: a crash while writing leaves the previous checkpoint whole.
@@ -26,10 +28,15 @@ use crate::particles::{Kind, Particles};
 use nalgebra::SVector;
 use std::path::Path;
 
-/// Format tag stored in every checkpoint: 2 since every dataset carries a
-/// `checksum` and the root the `attributes_checksum` (`checksum.rs`).
-pub const FORMAT: &str = "dropmpi checkpoint 2";
-/// The first format, without checksums: still read (with a warning).
+/// Format tag stored in every checkpoint: 3 since it stores the positions
+/// the neighbour lists were built from (`LIST_POSITION`); 2 added a
+/// `checksum` to every dataset and the `attributes_checksum` to the root
+/// (`checksum.rs`).
+pub const FORMAT: &str = "dropmpi checkpoint 3";
+/// Format 2: no `list_position` (it was written only before a rebuild, so
+/// the lists are built from the stored positions). Still read.
+const FORMAT_2: &str = "dropmpi checkpoint 2";
+/// The first format, without checksums either: still read (with a warning).
 const FORMAT_1: &str = "dropmpi checkpoint 1";
 
 /// Scene sections a restart may change: they do not enter the physics
@@ -48,6 +55,10 @@ pub struct Clock {
     pub dt: f64,
     pub box_min: Vec<f64>,
     pub box_max: Vec<f64>,
+    /// Does the next step rebuild the lists? The run decided it from
+    /// what a restart cannot see again (the particles it excluded in the
+    /// step), so it is stored (`rebuilds_next`; formats 1 and 2: always).
+    pub rebuild_next: bool,
 }
 
 /// A checkpoint read back: this rank's id block of the particles (every
@@ -55,6 +66,9 @@ pub struct Clock {
 /// the clock, and the file's particle count.
 pub struct Restart<const D: usize> {
     pub particles: Particles<D>,
+    /// Where each of `particles` was when the lists in use were built, or
+    /// None (formats 1 and 2): the lists are rebuilt at the next step.
+    pub list_position: Option<Vec<SVector<f64, D>>>,
     pub clock: Clock,
     pub n_total: u64,
 }
@@ -65,11 +79,27 @@ pub const MASS: Column = Column::scalar("mass", Unit::Reduced("reduced mass"));
 pub const ACCELERATION: Column = Column::vector("acceleration", Unit::Reduced("reduced acceleration"));
 /// du/dt of the last force evaluation.
 pub const ENERGY_RATE: Column = Column::scalar("energy_rate", Unit::Reduced("reduced energy per mass and time"));
+/// The position of the particle when the neighbour lists in use were built.
+pub const LIST_POSITION: Column = Column::vector("list_position", Unit::Reduced("reduced length"));
 
 /// The checkpoint's column table: the datasets of `/particles`, in the
-/// order they are written. Checkpoints store no `unit` texts (format 2 has
-/// none): the units here document the columns.
-pub const COLUMNS: [Column; 9] = [
+/// order they are written. Checkpoints store no `unit` texts (formats 2
+/// and 3 have none): the units here document the columns.
+pub const COLUMNS: [Column; 10] = [
+    ID,
+    KIND,
+    ORIGIN,
+    MASS,
+    POSITION,
+    VELOCITY,
+    INTERNAL_ENERGY,
+    ACCELERATION,
+    ENERGY_RATE,
+    LIST_POSITION,
+];
+
+/// The columns of formats 1 and 2: all but `list_position`.
+const COLUMNS_2: [Column; 9] = [
     ID,
     KIND,
     ORIGIN,
@@ -125,26 +155,38 @@ fn first_difference(a: &toml::Value, b: &toml::Value, path: &str) -> Option<Stri
     }
 }
 
-/// Write a checkpoint collectively (every rank calls this).
+/// Write a checkpoint collectively (every rank calls this). `list_position`:
+/// where each owned particle was when the lists in use were built.
 pub fn write_checkpoint<const D: usize>(
     domain: &Domain,
     path: &Path,
     p: &Particles<D>,
+    list_position: &[SVector<f64, D>],
     clock: &Clock,
     fingerprint: &str,
 ) -> Result<(), String> {
-    write_then_rename(domain, path, |tmp| write_file(domain, tmp, p, clock, fingerprint))
+    assert_eq!(
+        list_position.len(),
+        p.n_owned,
+        "a list position for every owned particle"
+    );
+    write_then_rename(domain, path, |tmp| {
+        write_file(domain, tmp, p, list_position, clock, fingerprint)
+    })
 }
 
 fn write_file<const D: usize>(
     domain: &Domain,
     path: &Path,
     p: &Particles<D>,
+    list_position: &[SVector<f64, D>],
     clock: &Clock,
     fingerprint: &str,
 ) -> hdf5::Result<()> {
     let rows = columns::rows_by_id(domain, p, &COLUMNS, |column, i, rec| {
-        if !columns::push_field(p, column.name, i, rec) {
+        if *column == LIST_POSITION {
+            rec.extend_from_slice(list_position[i].as_slice());
+        } else if !columns::push_field(p, column.name, i, rec) {
             unreachable!("the checkpoint column '{}' has no source", column.name);
         }
     });
@@ -167,23 +209,30 @@ fn write_file<const D: usize>(
         .shape([D])
         .create("box_max")?
         .write(&clock.box_max)?;
+    file.new_attr::<u8>()
+        .create("rebuilds_next")?
+        .write_scalar(&u8::from(clock.rebuild_next))?;
     let group = file.create_group("particles")?;
     columns::write_table(domain, &group, &rows)?;
     file.new_attr::<u64>()
         .create("attributes_checksum")?
-        .write_scalar(&clock_checksum(D as u64, clock, fingerprint))?;
+        .write_scalar(&clock_checksum(D as u64, clock, fingerprint, true))?;
     // Last: a file without this mark was not finished.
     file.new_attr::<u8>().create("complete")?.write_scalar(&1u8)?;
     Ok(())
 }
 
 /// The checksum of the root attributes a restart uses (dimension, step,
-/// time, dt, box corners, the scene fingerprint): a flipped bit in `time`
-/// would otherwise restart at a silently wrong time.
-pub(crate) fn clock_checksum(dimension: u64, clock: &Clock, fingerprint: &str) -> u64 {
+/// time, dt, box corners, `rebuilds_next` from format 3 on, the scene
+/// fingerprint): a flipped bit in `time` would otherwise restart at a
+/// silently wrong time.
+pub(crate) fn clock_checksum(dimension: u64, clock: &Clock, fingerprint: &str, format_3: bool) -> u64 {
     let mut words = vec![dimension, clock.step, clock.time.to_bits(), clock.dt.to_bits()];
     words.extend(clock.box_min.iter().map(|x| x.to_bits()));
     words.extend(clock.box_max.iter().map(|x| x.to_bits()));
+    if format_3 {
+        words.push(u64::from(clock.rebuild_next));
+    }
     words.extend(fingerprint.bytes().map(u64::from));
     checksum::partial(&words, 0)
 }
@@ -211,7 +260,7 @@ fn open_checked_in(domain: &Domain, path: &Path) -> Result<(hdf5::File, u64, boo
     let format =
         text::read(&file, path, "format").map_err(|e| format!("{e}: not a dropmpi checkpoint (or a damaged one)"))?;
     let checksums = match format.as_str() {
-        FORMAT => true,
+        FORMAT | FORMAT_2 => true,
         FORMAT_1 => false,
         _ => {
             return Err(format!(
@@ -249,6 +298,7 @@ pub(crate) fn read<const D: usize>(
         log::warn!("{here}: an older checkpoint ('{FORMAT_1}') without checksums: its contents cannot be verified");
     }
     let stored = text::read(&file, path, "scene")?;
+    let format_3 = text::read(&file, path, "format")? == FORMAT;
     let corner = |name: &str| -> Result<Vec<f64>, String> {
         let v = file
             .attr(name)
@@ -269,12 +319,18 @@ pub(crate) fn read<const D: usize>(
         dt: f64_attr(&file, path, "dt")?,
         box_min: corner("box_min")?,
         box_max: corner("box_max")?,
+        rebuild_next: !format_3
+            || file
+                .attr("rebuilds_next")
+                .and_then(|a| a.read_scalar::<u8>())
+                .map_err(|e| format!("{here}: attribute 'rebuilds_next': {e}"))?
+                != 0,
     };
     if checksums {
         let stored_sum = u64_attr(&file, path, "attributes_checksum")?;
-        if stored_sum != clock_checksum(dimension, &clock, &stored) {
+        if stored_sum != clock_checksum(dimension, &clock, &stored, format_3) {
             return Err(format!(
-                "{here}: the root attributes (step, time, dt, box, scene) do not match their checksum 'attributes_checksum': the file is damaged"
+                "{here}: the root attributes (step, time, dt, box, rebuilds_next, scene) do not match their checksum 'attributes_checksum': the file is damaged"
             ));
         }
     }
@@ -290,7 +346,9 @@ pub(crate) fn read<const D: usize>(
             ));
         }
     }
-    let mut table = columns::read_table_block(domain, &file, path, &COLUMNS, D, checksums)?;
+    let with_list_position = format_3;
+    let table_of_format: &'static [Column] = if format_3 { &COLUMNS } else { &COLUMNS_2 };
+    let mut table = columns::read_table_block(domain, &file, path, table_of_format, D, checksums)?;
     let (n, first) = (table.rows(), table.block.start);
     let kind: Vec<u8> = table.take(&KIND);
     let origin: Vec<i32> = table.take(&ORIGIN);
@@ -300,6 +358,7 @@ pub(crate) fn read<const D: usize>(
     let energy: Vec<f64> = table.take(&INTERNAL_ENERGY);
     let acceleration: Vec<f64> = table.take(&ACCELERATION);
     let energy_rate: Vec<f64> = table.take(&ENERGY_RATE);
+    let list_position: Option<Vec<f64>> = with_list_position.then(|| table.take(&LIST_POSITION));
     let vector = |v: &[f64], i: usize| SVector::<f64, D>::from_column_slice(&v[i * D..(i + 1) * D]);
     let mut particles = Particles::<D>::default();
     let mut bad_kind = None;
@@ -329,6 +388,7 @@ pub(crate) fn read<const D: usize>(
     domain.first_error(bad_kind.map_or(Ok(()), Err))?;
     Ok(Restart {
         particles,
+        list_position: list_position.map(|v| (0..n).map(|i| vector(&v, i)).collect()),
         clock,
         n_total: table.n_total as u64,
     })
@@ -348,16 +408,30 @@ mod tests {
             p.acceleration[k] = SVector::<f64, 2>::new(0.1, k as f64);
             p.energy_rate[k] = -0.25 * k as f64;
         }
+        let list_position: Vec<_> = p.position.iter().map(|x| x * 0.5).collect();
         let path = std::env::temp_dir().join(format!("dropmpi-{name}-{}.h5", std::process::id()));
-        let clock = Clock {
+        write_checkpoint(
+            &Domain::serial(),
+            &path,
+            &p,
+            &list_position,
+            &three_clock(),
+            "dimension = 2\n",
+        )
+        .unwrap();
+        (path, p)
+    }
+
+    /// The clock `three_particles` writes.
+    fn three_clock() -> Clock {
+        Clock {
             step: 7,
             time: 0.07,
             dt: 0.01,
             box_min: vec![-1.0, -2.0],
             box_max: vec![3.0, 4.0],
-        };
-        write_checkpoint(&Domain::serial(), &path, &p, &clock, "dimension = 2\n").unwrap();
-        (path, p)
+            rebuild_next: false,
+        }
     }
 
     #[test]
@@ -369,9 +443,39 @@ mod tests {
         assert_eq!(back.clock.step, 7);
         let q = back.particles;
         assert_eq!((q.id, q.kind, q.origin, q.mass), (p.id, p.kind, p.origin, p.mass));
-        assert_eq!((q.position, q.velocity), (p.position, p.velocity));
+        assert_eq!((&q.position, &q.velocity), (&p.position, &p.velocity));
         assert_eq!((q.internal_energy, q.energy_rate), (p.internal_energy, p.energy_rate));
         assert_eq!(q.acceleration, p.acceleration);
+        let halves: Vec<_> = p.position.iter().map(|x| x * 0.5).collect();
+        assert_eq!(back.list_position, Some(halves));
+    }
+
+    /// A format-2 file (no `list_position`) still restarts: its lists are
+    /// then built from the stored positions.
+    #[test]
+    fn a_format_2_checkpoint_reads_without_list_positions() {
+        let (path, p) = three_particles("format2");
+        {
+            let file = hdf5::File::open_rw(&path).unwrap();
+            file.unlink("particles/list_position").unwrap();
+            for attribute in ["format", "rebuilds_next"] {
+                let name = std::ffi::CString::new(attribute).unwrap();
+                // SAFETY: the file id is open for as long as `file` lives, and
+                // `name` is a NUL-terminated attribute name of it.
+                let deleted = hdf5::sync::sync(|| unsafe { hdf5_sys::h5a::H5Adelete(file.id(), name.as_ptr()) });
+                assert!(deleted >= 0, "attribute {attribute} could not be deleted");
+            }
+            text::write(&file, "format", FORMAT_2).unwrap();
+            // Format 2's checksum of the root attributes has no rebuilds_next.
+            let sum = clock_checksum(2, &three_clock(), "dimension = 2\n", false);
+            file.attr("attributes_checksum").unwrap().write_scalar(&sum).unwrap();
+        }
+        let back = read_checkpoint::<2>(&Domain::serial(), &path, "dimension = 2\n");
+        std::fs::remove_file(&path).unwrap();
+        let back = back.unwrap();
+        assert_eq!(back.particles.position, p.position);
+        assert_eq!(back.list_position, None);
+        assert!(back.clock.rebuild_next, "format 2 was written before a rebuild");
     }
 
     #[test]

@@ -181,11 +181,13 @@ impl<'d, const D: usize> Output<'d, D> {
             dt: sim.dt,
             box_min: bounds.min.as_slice().to_vec(),
             box_max: bounds.max.as_slice().to_vec(),
+            rebuild_next: sim.rebuild_next(),
         };
         self.agreed(checkpoint::write_checkpoint(
             self.domain,
             &self.checkpoint_path,
             &sim.particles,
+            sim.list_positions(),
             &clock,
             &self.fingerprint,
         ))?;

@@ -96,9 +96,6 @@ pub struct CheckpointSchedule {
     due: bool,
     /// Stop after the due checkpoint (SIGTERM).
     stop_after: bool,
-    /// `decomposition.rebalance_every = 0`: no rebuild is ever certain to
-    /// come, so a due checkpoint forces one.
-    force_rebuild: bool,
 }
 
 impl CheckpointSchedule {
@@ -117,7 +114,6 @@ impl CheckpointSchedule {
             last_written: Instant::now(),
             due: false,
             stop_after: false,
-            force_rebuild: scene.decomposition.rebalance_every == 0,
         }
     }
 
@@ -132,10 +128,11 @@ impl CheckpointSchedule {
         }
     }
 
-    /// After a step: note what became due, and write the checkpoint when the
-    /// next step rebuilds the lists (then the trajectory stays unchanged: a
-    /// restart builds its lists from the same positions). Returns
-    /// `RunError::Stopped` after the checkpoint of a SIGTERM.
+    /// After a step: note what became due, and write the checkpoint now.
+    /// It stores the positions the lists were built from, so a restart
+    /// continues bit for bit from any step, and writing it changes nothing
+    /// in the run. Returns `RunError::Stopped` after the checkpoint of a
+    /// SIGTERM.
     pub fn after_step<const D: usize>(
         &mut self,
         sim: &mut Simulation<D>,
@@ -147,13 +144,6 @@ impl CheckpointSchedule {
             self.stop_after |= sim.requests.term;
         }
         if !self.due || final_step {
-            return Ok(());
-        }
-        if !sim.next_step_rebuilds() && self.force_rebuild {
-            sim.force_rebuild_next();
-        }
-        // Otherwise wait for the next rebuild (at most rebalance_every steps away).
-        if !sim.next_step_rebuilds() {
             return Ok(());
         }
         output.checkpoint(sim)?;

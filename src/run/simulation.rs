@@ -154,7 +154,8 @@ pub struct Simulation<'d, const D: usize> {
     /// The fields each pass declares for the halo exchange after it.
     fields_after_density: Vec<Field>,
     fields_after_heat_flux: Vec<Field>,
-    /// Owned positions when the neighbour list was built (skin test).
+    /// Owned positions when the neighbour list was built: the skin test,
+    /// and the restart of a checkpoint builds its lists from them.
     built_at: Vec<SVector<f64, D>>,
     /// Neighbour-list rebuilds so far.
     pub rebuilds: u64,
@@ -275,7 +276,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
     fn particle_work(&self, i: usize) -> u64 {
         let nl = &self.neighbors;
         if i < nl.start.len() && self.particles.is_fluid(i) {
-            1 + (nl.end[i] - nl.start[i]) as u64 + (nl.wall_end[i] - nl.wall_start[i]) as u64
+            1 + nl.row_len(i) as u64
         } else {
             1
         }
@@ -430,6 +431,12 @@ impl<'d, const D: usize> Simulation<'d, D> {
         }
     }
 
+    /// Where each owned particle was when the lists in use were built: a
+    /// checkpoint stores them, and a restart builds its lists from them.
+    pub fn list_positions(&self) -> &[SVector<f64, D>] {
+        &self.built_at
+    }
+
     /// Will the next step rebuild the neighbour lists? Then a checkpoint
     /// taken now restarts bit for bit: the restart builds its lists from
     /// the same positions (after the next drift) as this run does.
@@ -437,10 +444,16 @@ impl<'d, const D: usize> Simulation<'d, D> {
         self.rebuild_next || self.rebalance_due()
     }
 
-    /// Make the next step rebuild (a checkpoint is due and no rebuild is
-    /// coming: with `rebalance_every = 0` a drop at rest may never rebuild).
-    pub fn force_rebuild_next(&mut self) {
-        self.rebuild_next = true;
+    /// The decision of the last `close_step`: must the next step rebuild
+    /// the lists because particles moved or were excluded? (The rebalance
+    /// steps rebuild whatever it says.) A checkpoint stores it.
+    pub fn rebuild_next(&self) -> bool {
+        self.rebuild_next
+    }
+
+    /// Set that decision: a restart takes the one its checkpoint stored.
+    pub fn set_rebuild_next(&mut self, rebuild: bool) {
+        self.rebuild_next = rebuild;
     }
 
     /// Is the step about to be taken a rebalance step? The list is rebuilt
@@ -473,16 +486,15 @@ impl<'d, const D: usize> Simulation<'d, D> {
         }
         let t0 = Instant::now();
         if rebuild {
-            // The old list is freed first: in 3D the list is most of a
-            // rank's memory, and holding two doubled the peak at the rebuild
-            // after the first rebalance.
-            self.neighbors = NeighborList::default();
-            self.neighbors = neighbors::build(&self.particles, &cutoffs, &self.origin, self.layout.threads);
+            // The old list's memory is filled again, never held beside a
+            // new one: in 3D the list is most of a rank's memory, and two
+            // doubled the peak at the rebuild after the first rebalance.
+            let old = std::mem::take(&mut self.neighbors);
+            self.neighbors = neighbors::rebuild(old, &self.particles, &cutoffs, &self.origin, self.layout.threads);
             // The passes' rows in blocks of about equal neighbour counts.
             let nl = &self.neighbors;
-            self.row_blocks = RowBlocks::balanced(self.layout.threads, self.particles.n_owned, |i| {
-                (nl.end[i] - nl.start[i] + nl.wall_end[i] - nl.wall_start[i]) as u64
-            });
+            self.row_blocks =
+                RowBlocks::balanced(self.layout.threads, self.particles.n_owned, |i| nl.row_len(i) as u64);
             self.built_at = self.particles.position[..self.particles.n_owned].to_vec();
             self.rebuilds += 1;
         }

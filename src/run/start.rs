@@ -68,7 +68,14 @@ pub fn prepare<'d, const D: usize>(
                 SVector::from_column_slice(&r.clock.box_min),
                 SVector::from_column_slice(&r.clock.box_max),
             );
-            (r.particles.clone(), bounds, r.n_total)
+            // The lists are built where the run built its own (the order of
+            // a list depends on those positions); `restore_checkpoint_state`
+            // then puts the particles where they are.
+            let mut part = r.particles.clone();
+            if let Some(list_position) = &r.list_position {
+                part.position.clone_from(list_position);
+            }
+            (part, bounds, r.n_total)
         }
         None => {
             // Each rank builds its part (`setup::part`).
@@ -107,14 +114,17 @@ pub fn prepare<'d, const D: usize>(
         sim.dt = scene.time.dt;
     }
     if let Some(r) = &restart {
-        restore_clock_and_forces(&mut sim, r);
+        restore_checkpoint_state(&mut sim, r);
+        // Before the check below: its skin test looks ahead by dt.
+        sim.dt = r.clock.dt;
     }
     // The state checks again, now with u set (and the restart's clock).
     sim.close_step(true);
     if let Some(r) = &restart {
-        // As the original run after this step: its dt, and lists rebuilt next.
+        // As the original run after this step: its dt, and its decision on
+        // the next rebuild (which saw the particles it excluded in the step).
         sim.dt = r.clock.dt;
-        sim.force_rebuild_next();
+        sim.set_rebuild_next(r.clock.rebuild_next);
     }
     // Every rank takes the same branch with the same message.
     if let Some(what) = health::shared_failure(&sim, false) {
@@ -144,48 +154,73 @@ fn set_initial_internal_energy<const D: usize>(sim: &mut Simulation<D>, temperat
     sim.evaluate_forces(true);
 }
 
-/// The first kick of a restart uses the checkpoint's forces, not the ones
-/// just evaluated with lists built here (their order differs from the
-/// original run's, and so may the last bits); the clock is the checkpoint's.
-/// Each rank read an id block of the checkpoint and the particles have
-/// migrated since: each block's forces go to the rank whose slab holds the
-/// particle's position (which the set-up did not change), one exchange.
-fn restore_clock_and_forces<const D: usize>(sim: &mut Simulation<D>, r: &Restart<D>) {
-    let record = 2 + D;
+/// The checkpoint's state beside what `Simulation::new` was given: the
+/// clock, the positions (the set-up built the lists from the list
+/// positions, as the original run had built them) and the last forces,
+/// which the first kick uses (the ones just evaluated may differ in the
+/// last bits: formats 1 and 2 rebuild lists the run never had). Each rank
+/// read an id block of the checkpoint and the particles have migrated
+/// since: each block's records go to the rank whose slab holds the position
+/// the set-up had (which it did not change), in one exchange.
+fn restore_checkpoint_state<const D: usize>(sim: &mut Simulation<D>, r: &Restart<D>) {
+    // Each record: id, then the position (when the lists were built from
+    // other ones), the acceleration and du/dt.
+    let moved = r.list_position.is_some();
+    let record = 2 + D + if moved { D } else { 0 };
     let slabs = &sim.decomposition.slabs;
     let me = sim.domain.rank as usize;
     let mut out = vec![Vec::new(); sim.domain.size as usize];
     let mut local = Vec::new();
     let read = &r.particles;
     for k in 0..read.len() {
-        let owner = slabs.owner(read.position[k][slabs.axis]);
+        // The slab was chosen by the position the simulation was built with.
+        let built = r.list_position.as_ref().map_or(&read.position[k], |l| &l[k]);
+        let owner = slabs.owner(built[slabs.axis]);
         let rec = if owner == me { &mut local } else { &mut out[owner] };
         rec.push(f64::from_bits(read.id[k]));
+        if moved {
+            rec.extend_from_slice(read.position[k].as_slice());
+        }
         rec.extend_from_slice(read.acceleration[k].as_slice());
         rec.push(read.energy_rate[k]);
     }
     let mut arrived = sim.domain.exchange(&out, None);
     arrived.extend_from_slice(&local);
-    let p = &mut sim.particles;
+    let p = &sim.particles;
     let mut row_of: Vec<(u64, usize)> = (0..p.n_owned).map(|i| (p.id[i], i)).collect();
     row_of.sort_unstable();
+    let mut forces = vec![(SVector::zeros(), 0.0); p.n_owned];
     let mut restored = 0usize;
+    sim.time = r.clock.time;
+    sim.step = r.clock.step;
     for rec in arrived.chunks_exact(record) {
         let id = rec[0].to_bits();
         let i = row_of
             .binary_search_by_key(&id, |&(id, _)| id)
             .map(|k| row_of[k].1)
             .expect("a restored particle is owned by the rank of its slab");
-        p.acceleration[i] = SVector::from_column_slice(&rec[1..=D]);
-        p.energy_rate[i] = rec[1 + D];
+        let mut rest = &rec[1..];
+        if moved {
+            sim.particles.position[i] = SVector::from_column_slice(&rest[..D]);
+            rest = &rest[D..];
+        }
+        forces[i] = (SVector::from_column_slice(&rest[..D]), rest[D]);
         restored += 1;
     }
     assert_eq!(
-        restored, p.n_owned,
-        "every owned particle gets its checkpoint forces once"
+        restored, sim.particles.n_owned,
+        "every owned particle gets its checkpoint state once"
     );
-    sim.time = r.clock.time;
-    sim.step = r.clock.step;
+    if moved {
+        // The ghosts' positions, and the fields of this state, through the
+        // lists built from the list positions, as the run had them.
+        sim.evaluate_forces(false);
+    }
+    let p = &mut sim.particles;
+    for (i, (acceleration, energy_rate)) in forces.into_iter().enumerate() {
+        p.acceleration[i] = acceleration;
+        p.energy_rate[i] = energy_rate;
+    }
 }
 
 /// The run's configuration in the log (rank 0).

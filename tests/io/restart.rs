@@ -57,7 +57,7 @@ fn checkpoint_step(out: &Path) -> u64 {
 
 /// The first 150 steps of the short coalescence on `ranks` rank(s), run once
 /// per test binary (tests copy it before they continue it): a checkpoint at
-/// the first rebuild after step 100.
+/// step 100.
 fn first_part(ranks: usize) -> &'static Path {
     static RUNS: [OnceLock<PathBuf>; 3] = [OnceLock::new(), OnceLock::new(), OnceLock::new()];
     RUNS[ranks].get_or_init(|| {
@@ -92,9 +92,10 @@ fn straight_300() -> &'static Path {
     })
 }
 
-/// 300 steps straight against 150 steps (checkpoint at the first rebuild
-/// after step 100), then a restart to 300: first on the same rank count,
-/// then with a different one after the restart.
+/// 300 steps straight against 150 steps (checkpoint at step 100, which is
+/// no rebuild step: the restart builds its lists from the stored list
+/// positions), then a restart to 300: first on the same rank count, then
+/// with a different one after the restart.
 #[test]
 fn restart_continues_bit_for_bit_on_any_rank_count() {
     let dir = scratch("bits");
@@ -103,7 +104,12 @@ fn restart_continues_bit_for_bit_on_any_rank_count() {
         let out = dir.join(format!("n{first}-n{second}"));
         support::copy_dir(first_part(first), &out);
         let at = checkpoint_step(&out);
-        assert!((100..150).contains(&at), "checkpoint at step {at}");
+        assert_eq!(at, 100, "the checkpoint is written at the step it is due");
+        let rebuilds_next = support::Snapshot::open(&out.join("checkpoint.h5")).attr::<u8>("rebuilds_next");
+        assert_eq!(
+            rebuilds_next, 0,
+            "the checkpoint's next step rebuilds: the case tests nothing new"
+        );
         let ckpt = out.join("checkpoint.h5").display().to_string();
         run_expecting(
             second,
