@@ -3,7 +3,7 @@
 //! neighbour ids of a particle do not depend on the storage order
 //! (docs/parallel.md, rule 2).
 
-use dropmpi::neighbors::{build, Cutoffs, NeighborList};
+use dropmpi::neighbors::{build, rebuild, Cutoffs, NeighborList};
 use dropmpi::particles::{Kind, Particles};
 use nalgebra::SVector;
 use std::collections::HashMap;
@@ -165,6 +165,17 @@ fn neighbour_case<const D: usize>(seed: u64, n_fluid: usize, n_wall: usize, lo: 
             b.get(id),
             "neighbour id sequence of particle id {id} depends on storage order"
         );
+    }
+    // On threads, each filling its own segment, refilled from the last
+    // list's segments (one grown to three, three cut to two, two to one):
+    // the same rows.
+    let n3 = rebuild(nl.clone(), &p, &cut, &origin, 3);
+    assert_eq!(n3.fluid.len(), 3, "one segment per thread");
+    let n2 = rebuild(n3.clone(), &p, &cut, &origin, 2);
+    let n1 = rebuild(n2.clone(), &p, &cut, &origin, 1);
+    for (threads, list) in [(3, &n3), (2, &n2), (1, &n1)] {
+        assert_eq!(id_rows(&p, list), a, "rows on {threads} thread(s), refilled");
+        assert_eq!(list.pairs, nl.pairs, "entries on {threads} thread(s)");
     }
 }
 
