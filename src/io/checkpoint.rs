@@ -346,7 +346,6 @@ pub(crate) fn read<const D: usize>(
             ));
         }
     }
-    let with_list_position = format_3;
     let table_of_format: &'static [Column] = if format_3 { &COLUMNS } else { &COLUMNS_2 };
     let mut table = columns::read_table_block(domain, &file, path, table_of_format, D, checksums)?;
     let (n, first) = (table.rows(), table.block.start);
@@ -358,7 +357,7 @@ pub(crate) fn read<const D: usize>(
     let energy: Vec<f64> = table.take(&INTERNAL_ENERGY);
     let acceleration: Vec<f64> = table.take(&ACCELERATION);
     let energy_rate: Vec<f64> = table.take(&ENERGY_RATE);
-    let list_position: Option<Vec<f64>> = with_list_position.then(|| table.take(&LIST_POSITION));
+    let list_position: Option<Vec<f64>> = format_3.then(|| table.take(&LIST_POSITION));
     let vector = |v: &[f64], i: usize| SVector::<f64, D>::from_column_slice(&v[i * D..(i + 1) * D]);
     let mut particles = Particles::<D>::default();
     let mut bad_kind = None;

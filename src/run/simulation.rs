@@ -437,13 +437,6 @@ impl<'d, const D: usize> Simulation<'d, D> {
         &self.built_at
     }
 
-    /// Will the next step rebuild the neighbour lists? Then a checkpoint
-    /// taken now restarts bit for bit: the restart builds its lists from
-    /// the same positions (after the next drift) as this run does.
-    pub fn next_step_rebuilds(&self) -> bool {
-        self.rebuild_next || self.rebalance_due()
-    }
-
     /// The decision of the last `close_step`: must the next step rebuild
     /// the lists because particles moved or were excluded? (The rebalance
     /// steps rebuild whatever it says.) A checkpoint stores it.
