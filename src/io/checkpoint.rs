@@ -98,18 +98,8 @@ pub const COLUMNS: [Column; 10] = [
     LIST_POSITION,
 ];
 
-/// The columns of formats 1 and 2: all but `list_position`.
-const COLUMNS_2: [Column; 9] = [
-    ID,
-    KIND,
-    ORIGIN,
-    MASS,
-    POSITION,
-    VELOCITY,
-    INTERNAL_ENERGY,
-    ACCELERATION,
-    ENERGY_RATE,
-];
+/// The columns of formats 1 and 2: all but the last, `list_position`.
+const COLUMNS_2: &[Column] = COLUMNS.split_at(COLUMNS.len() - 1).0;
 
 /// The part of a scene that must match between a checkpoint and its
 /// restart, as TOML text with the free sections removed.
@@ -346,7 +336,7 @@ pub(crate) fn read<const D: usize>(
             ));
         }
     }
-    let table_of_format: &'static [Column] = if format_3 { &COLUMNS } else { &COLUMNS_2 };
+    let table_of_format: &'static [Column] = if format_3 { &COLUMNS } else { COLUMNS_2 };
     let mut table = columns::read_table_block(domain, &file, path, table_of_format, D, checksums)?;
     let (n, first) = (table.rows(), table.block.start);
     let kind: Vec<u8> = table.take(&KIND);
@@ -453,6 +443,11 @@ mod tests {
     /// then built from the stored positions.
     #[test]
     fn a_format_2_checkpoint_reads_without_list_positions() {
+        assert_eq!(
+            COLUMNS.last(),
+            Some(&LIST_POSITION),
+            "format 2's columns are all but the last"
+        );
         let (path, p) = three_particles("format2");
         {
             let file = hdf5::File::open_rw(&path).unwrap();
