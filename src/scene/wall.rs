@@ -13,8 +13,17 @@ pub const ROW_GAP_FRACTION: f64 = 0.5;
 
 /// Positions of the wall particles: `rows` rows below the surface y, spaced
 /// ROW_GAP_FRACTION * spacing apart, each shifted by half a spacing from the
-/// one above (in x and z).
+/// one above (in x and z). Their order is their id order.
 pub fn wall_particles<const D: usize>(wall: &WallSection) -> Vec<SVector<f64, D>> {
+    let mut out = Vec::new();
+    for_each_wall_particle::<D>(wall, |_, x| out.push(x));
+    out
+}
+
+/// `each(k, x)` for the k-th wall particle of `wall_particles`, in order,
+/// without holding them: each rank of the set-up keeps only the ones it
+/// needs (its id block and those near its drops' particles).
+pub fn for_each_wall_particle<const D: usize>(wall: &WallSection, mut each: impl FnMut(usize, SVector<f64, D>)) {
     let s = wall.spacing;
     let count = |lo: f64, hi: f64| ((hi - lo) / s).floor() as usize + 1;
     let nx = count(wall.x[0], wall.x[1]);
@@ -23,7 +32,7 @@ pub fn wall_particles<const D: usize>(wall: &WallSection) -> Vec<SVector<f64, D>
     } else {
         1
     };
-    let mut out = Vec::with_capacity(wall.rows * nx * nz);
+    let mut k = 0;
     for row in 0..wall.rows {
         let shift = if row % 2 == 1 { 0.5 * s } else { 0.0 };
         for kz in 0..nz {
@@ -41,11 +50,11 @@ pub fn wall_particles<const D: usize>(wall: &WallSection) -> Vec<SVector<f64, D>
                         continue;
                     }
                 }
-                out.push(x);
+                each(k, x);
+                k += 1;
             }
         }
     }
-    out
 }
 
 /// Heights of the wall's rows, the top (the wall surface) first.

@@ -14,9 +14,9 @@ use crate::domain::Domain;
 use crate::particles::{Kind, Particles};
 use crate::physics::Physics;
 use crate::scene::init::{drop_particle_count, for_each_lattice_point};
-use crate::scene::schema::{Scene, WallShape};
+use crate::scene::schema::{Scene, WallSection, WallShape};
 use crate::scene::validate::Setup;
-use crate::scene::wall::wall_particles;
+use crate::scene::wall::for_each_wall_particle;
 use crate::scene::SceneError;
 use bounds::Bounds;
 use nalgebra::SVector;
@@ -71,15 +71,14 @@ pub fn initial_particles<const D: usize>(
     };
     let drops = place_all(scene, shapes, domain);
     // A plane wall has no particles: its force is a function of the height
-    // (physics/plane_wall.rs). Every rank has the wall points for the overlap
-    // check (a surface: far fewer than the drops), and keeps its block.
-    let wall_points = scene
-        .wall
-        .as_ref()
-        .filter(|w| w.shape == WallShape::Particles)
-        .map(wall_particles::<D>)
-        .unwrap_or_default();
-    checks::check_wall_overlap(scene, &drops, &wall_points, domain)?;
+    // (physics/plane_wall.rs). Each rank walks the wall and keeps its id
+    // block, and for the overlap check the points near its drops' particles.
+    let wall = scene.wall.as_ref().filter(|w| w.shape == WallShape::Particles);
+    let (wall_block, wall_points) = match wall {
+        Some(w) => wall_points_of_rank(w, &drops, domain),
+        None => (0..0, WallPoints::default()),
+    };
+    checks::check_wall_overlap(scene, &drops, &wall_points.near, domain)?;
     checks::check_barrier(scene, physics, &drops, domain)?;
 
     let mut particles = Particles::<D>::default();
@@ -97,17 +96,9 @@ pub fn initial_particles<const D: usize>(
         }
         first_id += part.n as u64;
     }
-    for i in part::block_of(domain, wall_points.len()) {
+    for (i, x) in wall_block.zip(wall_points.block) {
         let id = first_id + i as u64;
-        particles.push(
-            id,
-            Kind::Wall,
-            -1,
-            scene.material.mass,
-            wall_points[i],
-            SVector::zeros(),
-            0.0,
-        );
+        particles.push(id, Kind::Wall, -1, scene.material.mass, x, SVector::zeros(), 0.0);
     }
     if let Some(b) = &scene.domain {
         let bounds = Bounds::new(
@@ -276,6 +267,50 @@ fn extent_of<const D: usize>(setup: &Setup, axis: usize) -> Result<(usize, f64, 
         extent,
         physics.cutoffs().max() + scene.decomposition.skin,
     ))
+}
+
+/// The wall particles one rank of the set-up holds.
+#[derive(Default)]
+struct WallPoints<const D: usize> {
+    /// Its id block of them, in id order (the wall particles it adds).
+    block: Vec<SVector<f64, D>>,
+    /// Those within reach of its drops' particles (the overlap check's).
+    near: Vec<SVector<f64, D>>,
+}
+
+/// This rank's id block of the particle wall `w` (the range of wall indices
+/// and their positions) and the wall points the overlap check of its drops'
+/// particles can meet: those in the box around its particles widened by
+/// twice the core range (once is enough; twice leaves room for rounding).
+/// No rank holds the whole wall.
+fn wall_points_of_rank<const D: usize>(
+    w: &WallSection,
+    drops: &[Part<D>],
+    domain: &Domain,
+) -> (std::ops::Range<usize>, WallPoints<D>) {
+    let mut n = 0;
+    for_each_wall_particle::<D>(w, |_, _| n += 1);
+    let block = part::block_of(domain, n);
+    let (mut lo, mut hi) = (
+        SVector::<f64, D>::repeat(f64::INFINITY),
+        SVector::<f64, D>::repeat(f64::NEG_INFINITY),
+    );
+    for x in drops.iter().flat_map(|d| &d.points) {
+        lo = lo.inf(x);
+        hi = hi.sup(x);
+    }
+    let reach = 2.0 * w.range;
+    let near_mine = |x: &SVector<f64, D>| (0..D).all(|d| x[d] >= lo[d] - reach && x[d] <= hi[d] + reach);
+    let mut mine = WallPoints::default();
+    for_each_wall_particle::<D>(w, |k, x| {
+        if block.contains(&k) {
+            mine.block.push(x);
+        }
+        if near_mine(&x) {
+            mine.near.push(x);
+        }
+    });
+    (block, mine)
 }
 
 /// Slabs thinner than this many halo widths carry more ghosts than owned

@@ -89,7 +89,8 @@ fn a_cached_relaxed_drop_gives_the_bits_of_a_fresh_relaxation() {
 /// relaxes, places and checks its id block of every drop. A refusal is
 /// the same line on 1 and 3 ranks (the lowest-index particle that fails,
 /// found over all ranks), before the relaxation, both for a lattice in the
-/// wall and one outside the box; and a relaxed drop stored by 3 ranks
+/// wall and one outside the box, and without a relaxation for a drop within
+/// the wall's core range; and a relaxed drop stored by 3 ranks
 /// (each appends its block in rank order) is the file 1 rank stores.
 #[test]
 fn the_distributed_start_refuses_and_stores_as_one_process_does() {
@@ -127,6 +128,23 @@ fn the_distributed_start_refuses_and_stores_as_one_process_does() {
         ));
         assert_eq!(one, three, "refusal {k}");
     }
+    // Without a relaxation the placed drop meets the wall overlap check
+    // itself, which each rank runs on its id block against the wall points
+    // near its particles (no rank holds the whole wall): the same line.
+    let unrelaxed = dir.join("wall-edge-unrelaxed.toml");
+    let text = std::fs::read_to_string(scene("stress/wall-edge.toml")).unwrap();
+    let text = text.replace("[relax]\nsteps = 1000\ndt = 0.01\n", "");
+    assert!(!text.contains("[relax]"), "the scene without its relaxation");
+    std::fs::write(&unrelaxed, text).unwrap();
+    let sets = strings(&["drop.0.place=\"center\"", "drop.0.center=[30.0, 9.6]"]);
+    let unrelaxed = unrelaxed.display().to_string();
+    let one = error(&run_logged(1, &unrelaxed, &sets, &dir.join("wall-n1"), 2));
+    let three = error(&run_logged(3, &unrelaxed, &sets, &dir.join("wall-n3"), 2));
+    assert!(
+        one.contains("drop 0 overlaps the wall: a particle at y = 0.400"),
+        "{one}"
+    );
+    assert_eq!(one, three, "the wall overlap check");
     let stored = |ranks: usize| -> Vec<u8> {
         let cache = dir.join(format!("cache-n{ranks}"));
         let sets = [
