@@ -408,6 +408,10 @@ def report(root, doc_path, fig_path, seconds, reuse):
       " + collectives x latency x log2 P (the code overlaps no communication with computing, and every exchange"
       " waits for the slowest rank). Efficiency = the same particles' time on one core over (cores x step).")
     w("")
+    w("These costs also go to `src/scaling/measured_costs.json`: `dropmpi check SCENE --cores C` predicts every"
+      " split of C cores with them and names the fastest (`src/scaling/advice.rs`; docs/cluster.md, \"Choosing"
+      " ranks and threads\").")
+    w("")
     w("Against the measured cost runs (the model fed with the cost run's last snapshot, exact work):")
     w("")
     w("| ranks x threads | measured ms/step | predicted ms/step | measured communication ms/step |"
@@ -559,8 +563,12 @@ def report(root, doc_path, fig_path, seconds, reuse):
       f" ({float(gr['ghost_bytes_max']) / 1e6:.1f}) from {sl['partners_max']} ranks ({gr['partners_max']}); and the"
       " faces, on bins of 1/32 halo, leave the work"
       f" {float(sl['imbalance']):.3f} out of balance ({float(gr['imbalance']):.3f}).")
-    w(f"- **Threads** carry slabs to more cores without thinner slabs, but the measured f = {f_:.3f} (the"
-      " neighbour search threads worst) makes a rank of T threads only "
+    search_2 = m["1x1"]["search_s"] / m["1x2"]["search_s"]
+    passes_2 = m["1x1"]["passes_s"] / m["1x2"]["passes_s"]
+    worst = (f"the neighbour search threads worst, {search_2:.2f}x on 2 threads" if search_2 < passes_2
+             else f"the passes thread worst in this run, {passes_2:.2f}x on 2 threads")
+    w(f"- **Threads** carry slabs to more cores without thinner slabs, but the measured f = {f_:.3f} ({worst})"
+      " makes a rank of T threads only "
       + ", ".join(f"{speed[T]:.2f}" for T in thread_counts if T > 1)
       + " times as fast as one thread for T = " + ", ".join(str(T) for T in thread_counts if T > 1)
       + ": the best split uses few threads until the slabs are very thin, and many threads cost as much"
@@ -572,20 +580,37 @@ def report(root, doc_path, fig_path, seconds, reuse):
                   f" {float(row('slabs', mf, big)['ghost_ratio_mean']):.2f} ({labels[mf]})" for mf in factors)
       + " ghosts per owned particle. Recursive coordinate bisection (cut the longest side of each box at its work median, again and"
       " again) would do the same for any shape and any rank count, with every cut balanced, at the price of"
-      " irregular neighbours; a thick film or a drop in flight would also need the third axis. Past a few"
-      " hundred ranks either needs neighbour-only exchanges instead of the all-to-all-v over every rank the"
-      " solver makes now (its cost per call grows with P, which the model does not include).")
+      " irregular neighbours; a thick film or a drop in flight would also need the third axis. The solver's"
+      " exchanges already go to the halo partners only (docs/parallel.md), which is what the model counts; with"
+      " thin slabs those partners grow with P (the partners columns above), with a grid they stay about 8.")
     w("")
     w("What the model leaves out: the migration's bytes at rebuilds (the few particles that change rank), the"
-      " all-to-all-v's per-call cost that grows with the rank count, the neighbour search over ghost cells, the"
+      " all-to-all-v over every rank that a migration still takes after the faces move (at a rebalance), whose"
+      " per-call cost grows with the rank count, the neighbour search over ghost cells, the"
       " memory of the ghosts (no rows, but every field), a many-core node's shared memory bandwidth and its NIC"
       " shared by the ranks, and the output.")
     with open(doc_path, "w") as f:
         f.write("\n".join(L) + "\n")
 
 
+def source_costs(costs_path, out_path):
+    """The fields of `scaling::cost::Costs` from COSTS.json, and when and at which commit, for
+    `dropmpi check --cores` (src/scaling/advice.rs compiles the file in)."""
+    costs = json.load(open(costs_path))
+    keep = ["seconds_per_work", "busy_serial_fraction", "seconds_per_particle", "latency", "seconds_per_byte",
+            "reduction_latency", "rebuilds_per_step"]
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    doc = {k: costs[k] for k in keep} | {
+        "written_by": "scripts/scaling.sh (docs/scaling.md, 'Costs measured on this machine')",
+        "date": datetime.date.today().isoformat(), "commit": commit}
+    with open(out_path, "w") as f:
+        f.write(json.dumps(doc, indent=2) + "\n")
+
+
 def main():
     cmd, args = sys.argv[1], sys.argv[2:]
+    if cmd == "source-costs":
+        return source_costs(*args)
     if cmd == "watch":
         sys.exit(watch(args[0]))
     elif cmd == "keep-checkpoint":

@@ -11,7 +11,8 @@
 #   3. the model (dropmpi-scaling model: the snapshot scaled up to about 1M,
 #      10M and 100M particles, split by the solver's slab code and by a slab
 #      grid on two axes, P = 16..1024 ranks x T = 1..16 threads);
-#   4. docs/scaling.md and docs/figures/scaling-efficiency.png.
+#   4. docs/scaling.md and docs/figures/scaling-efficiency.png; the costs also go to
+#      src/scaling/measured_costs.json, which `dropmpi check --cores` predicts with.
 #
 #   scripts/scaling.sh           everything (about 40 minutes on 2 cores)
 #   REUSE=1 scripts/scaling.sh   reuse the impact run and the cost runs (their logs)
@@ -139,6 +140,9 @@ else
   done
   echo "$(( $(date +%s) - costs_started ))" > "$root/cost/seconds"
   $py scripts/scaling.py costs "$root/cost" "$(cat "$root/cost/seconds")" > "$root/costs.json"
+  # The costs `dropmpi check --cores` predicts with (src/scaling/advice.rs
+  # compiles this copy in); only when they were measured, not when reused.
+  $py scripts/scaling.py source-costs "$root/costs.json" src/scaling/measured_costs.json
 fi
 
 # ---- 3. the model ----

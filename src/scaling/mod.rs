@@ -8,6 +8,7 @@
 //! step and efficiency (`cost`). Pure: no MPI and no files (the
 //! `dropmpi-scaling` binary reads the snapshot and writes the tables).
 
+pub mod advice;
 pub mod cost;
 pub mod counts;
 pub mod decompose;

@@ -13,6 +13,8 @@ pub mod relax;
 use crate::domain::Domain;
 use crate::particles::{Kind, Particles};
 use crate::physics::Physics;
+use crate::scaling::advice::{best_layout, measured_costs, Layout, Spread};
+use crate::scaling::cost::Traffic;
 use crate::scene::init::{drop_particle_count, for_each_lattice_point};
 use crate::scene::schema::{Scene, WallSection, WallShape};
 use crate::scene::validate::Setup;
@@ -214,7 +216,7 @@ pub fn check_and_lay_out(setup: &Setup, cores: Option<usize>) -> Result<String, 
     unrelaxed.scene.relax = None;
     let scene = &setup.scene;
     let axis = scene.decomposition.split_axis.index();
-    let (n, extent, halo) = match scene.dimension {
+    let extent = match scene.dimension {
         2 => extent_of::<2>(&unrelaxed, axis)?,
         _ => extent_of::<3>(&unrelaxed, axis)?,
     };
@@ -224,16 +226,34 @@ pub fn check_and_lay_out(setup: &Setup, cores: Option<usize>) -> Result<String, 
         .unwrap_or_default();
     let layout = cores
         .map(|c| {
-            let (ranks, threads) = suggested_layout(extent, halo, c);
+            let l = suggested_layout(&extent, c);
+            let states: Vec<String> = extent
+                .states
+                .iter()
+                .zip(&l.predictions)
+                .map(|((name, spread), p)| {
+                    format!(
+                        "{name} ({} fluid particles over {:.1}) {:.0} %",
+                        spread.particles(),
+                        spread.extent(),
+                        100.0 * p.efficiency
+                    )
+                })
+                .collect();
             format!(
-                "\nlayout for {c} cores: {ranks} ranks x {threads} threads (slabs across {:?} at least {:.1} wide, 4 x the halo {halo:.2}, over an extent of {extent:.1})",
+                "\nlayout for {c} cores: {} ranks x {} threads (the split the scaling model predicts fastest, slabs across {:?}, halo {:.2}, {:.0} list entries per particle; efficiency {}; docs/cluster.md)",
+                l.ranks,
+                l.threads,
                 scene.decomposition.split_axis,
-                SLAB_WIDTH_IN_HALOS * halo
+                extent.halo,
+                extent.work_per_particle - 1.0,
+                states.join(", "),
             )
         })
         .unwrap_or_default();
     Ok(format!(
-        "{n} particles, {}D{wall}{}{layout}",
+        "{} particles, {}D{wall}{}{layout}",
+        extent.particles,
         scene.dimension,
         if scene.relax.is_some() {
             " (relaxation not run by check; overlap checked on the unrelaxed lattice)"
@@ -243,30 +263,66 @@ pub fn check_and_lay_out(setup: &Setup, cores: Option<usize>) -> Result<String, 
     ))
 }
 
-/// The particle count of the unrelaxed initial state, the extent the run
-/// spans across the split axis (the domain box when the scene has one:
-/// an impact spreads over it; else the initial particles) and the halo width.
-fn extent_of<const D: usize>(setup: &Setup, axis: usize) -> Result<(usize, f64, f64), SceneError> {
+/// What the layout advice needs of a scene: its particle count, the states
+/// of its fluid along the split axis, the halo width, the work per particle
+/// and the traffic of its physics.
+#[derive(Clone, Debug)]
+pub struct SceneExtent {
+    /// Every initial particle, wall included.
+    pub particles: usize,
+    /// The unrelaxed initial fluid ("start") and, when the scene has a
+    /// domain box, the same particles spread evenly across it ("spread": an
+    /// impact's film at its widest), named.
+    pub states: Vec<(&'static str, Spread)>,
+    pub halo: f64,
+    /// 1 plus the list entries of a particle in the bulk liquid (the
+    /// particles within the list radius at the liquid's density): an upper
+    /// bound, surfaces have fewer.
+    pub work_per_particle: f64,
+    pub traffic: Traffic,
+}
+
+/// The unrelaxed initial state of `setup`, as the layout advice sees it.
+fn extent_of<const D: usize>(setup: &Setup, axis: usize) -> Result<SceneExtent, SceneError> {
     let scene = &setup.scene;
     let physics = Physics::<D>::from_scene(scene, setup.rho_liquid);
     let particles = initial_particles::<D>(setup, &physics, &Domain::serial())?;
-    let extent = match &scene.domain {
-        Some(b) => b.max[axis] - b.min[axis],
-        None => {
-            let (lo, hi) = particles
-                .position
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
-                    (lo.min(x[axis]), hi.max(x[axis]))
-                });
-            (hi - lo).max(0.0)
-        }
+    let skin = scene.decomposition.skin;
+    let cutoffs = physics.cutoffs();
+    let listed = cutoffs.widened(skin);
+    let radius = listed.long.unwrap_or(listed.short).max(listed.short);
+    let ball = match D {
+        2 => std::f64::consts::PI * radius * radius,
+        _ => 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3),
     };
-    Ok((
-        particles.len(),
-        extent,
-        physics.cutoffs().max() + scene.decomposition.skin,
-    ))
+    let work_per_particle = 1.0 + (ball * setup.rho_liquid / scene.material.mass - 1.0).max(0.0);
+    let fluid: Vec<f64> = (0..particles.len())
+        .filter(|&i| particles.kind[i] == Kind::Fluid)
+        .map(|i| particles.position[i][axis])
+        .collect();
+    let mut states = vec![("start", Spread::of_coordinates(&fluid, work_per_particle))];
+    if let Some(b) = &scene.domain {
+        let spread = Spread::even(fluid.len() as u64, b.max[axis] - b.min[axis], work_per_particle);
+        states.push(("spread", spread));
+    }
+    let width = |fields: Vec<crate::particles::Field>| fields.iter().map(|f| f.width(D)).sum::<usize>();
+    let declared = [
+        width(physics.fields_after_density()),
+        width(physics.fields_after_heat_flux()),
+    ];
+    let costs = measured_costs();
+    Ok(SceneExtent {
+        particles: particles.len(),
+        states,
+        halo: cutoffs.max() + skin,
+        work_per_particle,
+        traffic: Traffic::of_solver(
+            D,
+            declared,
+            costs.rebuilds_per_step,
+            scene.decomposition.rebalance_every,
+        ),
+    })
 }
 
 /// The wall particles one rank of the set-up holds.
@@ -313,45 +369,10 @@ fn wall_points_of_rank<const D: usize>(
     (block, mine)
 }
 
-/// Slabs thinner than this many halo widths carry more ghosts than owned
-/// particles (each face brings a halo's width of ghosts), so more ranks
-/// along one axis stop paying: docs/cluster.md, "Choosing ranks".
-pub const SLAB_WIDTH_IN_HALOS: f64 = 4.0;
-
-/// Ranks x threads for `cores` cores: as many ranks (one slab each) as
-/// slabs of `SLAB_WIDTH_IN_HALOS` halos fit across `extent`, at most one per
-/// core, and the cores left over as threads of each rank.
-pub fn suggested_layout(extent: f64, halo: f64, cores: usize) -> (usize, usize) {
-    let cores = cores.max(1);
-    let slabs = (extent / (SLAB_WIDTH_IN_HALOS * halo)).floor();
-    let ranks = if slabs.is_finite() && slabs >= 1.0 {
-        (slabs as usize).min(cores)
-    } else {
-        1
-    };
-    (ranks, (cores / ranks).max(1))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::suggested_layout;
-
-    #[test]
-    fn layout_fills_the_cores_with_slabs_of_four_halos_then_threads() {
-        // 140 across at a halo of 5.4: 6 slabs of at least 21.6.
-        assert_eq!(suggested_layout(140.0, 5.4, 32), (6, 5));
-        // Room for more slabs than cores: one rank per core.
-        assert_eq!(suggested_layout(1400.0, 5.4, 32), (32, 1));
-        // Narrower than one slab, or no extent: one rank, every core a thread.
-        assert_eq!(suggested_layout(10.0, 5.4, 8), (1, 8));
-        assert_eq!(suggested_layout(0.0, 5.4, 4), (1, 4));
-        assert_eq!(suggested_layout(f64::NAN, 5.4, 4), (1, 4));
-        // Never more ranks x threads than cores, never 0 of either.
-        for cores in 1..40 {
-            for extent in [0.0, 20.0, 50.0, 300.0, 5000.0] {
-                let (r, t) = suggested_layout(extent, 5.4, cores);
-                assert!(r >= 1 && t >= 1 && r * t <= cores, "{extent}, {cores} cores: {r} x {t}");
-            }
-        }
-    }
+/// Ranks x threads for `cores` cores: the split the scaling model
+/// (`scaling::advice`) predicts fastest, as a mean over the scene's states
+/// (`SceneExtent::states`), with the costs `scripts/scaling.sh` measured.
+pub fn suggested_layout(extent: &SceneExtent, cores: usize) -> Layout {
+    let states: Vec<Spread> = extent.states.iter().map(|(_, s)| s.clone()).collect();
+    best_layout(&measured_costs(), &extent.traffic, &states, extent.halo, cores)
 }

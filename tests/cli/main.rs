@@ -271,19 +271,42 @@ fn commands_other_than_a_run_need_no_mpi() {
 }
 
 /// `check --cores C` ends with the layout line the batch scripts read
-/// (scripts/cluster/layout.sh), and `--cores` without `check` is refused.
+/// (scripts/cluster/layout.sh): a split of exactly C cores, with the
+/// model's efficiency at the start and, with a domain box, spread across
+/// it (which split wins is the model's: `src/scaling/advice.rs` tests it).
+/// `--cores` without `check` is refused.
 #[test]
 fn check_suggests_ranks_and_threads_for_a_core_count() {
     let dir = scratch("layout");
     let scene = dir.join("scene.toml");
-    // A 40-wide box across x at the default halo of 5.4 (H 5 + skin 0.4): one slab of 21.6.
     let body = format!("{DROP}[domain]\nmin = [-20.0, -20.0]\nmax = [20.0, 20.0]\n");
     std::fs::write(&scene, scene_text(&dir.join("out"), &body)).unwrap();
-    let out = run(&["check", scene.to_str().unwrap(), "--cores", "8"]);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let last = stdout.lines().last().unwrap_or_default();
-    assert!(last.starts_with("layout for 8 cores: 1 ranks x 8 threads"), "{stdout}");
+    for cores in [1, 8, 12] {
+        let out = run(&["check", scene.to_str().unwrap(), "--cores", &cores.to_string()]);
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let last = stdout.lines().last().unwrap_or_default();
+        let prefix = format!("layout for {cores} cores: ");
+        let split = last.strip_prefix(&prefix).unwrap_or_else(|| panic!("{stdout}"));
+        let numbers: Vec<usize> = split
+            .split(" (")
+            .next()
+            .unwrap()
+            .split(" ranks x ")
+            .map(|n| n.trim_end_matches(" threads").parse().unwrap())
+            .collect();
+        assert_eq!(numbers.len(), 2, "{last}");
+        assert_eq!(numbers[0] * numbers[1], cores, "{last}");
+        // The box is 40 wide; the drop's start is narrower.
+        assert!(last.contains("; efficiency start ("), "{last}");
+        assert!(last.contains("fluid particles over 40.0) "), "{last}");
+        if cores == 1 {
+            assert!(
+                last.contains("1 ranks x 1 threads") && last.contains(") 100 %"),
+                "{last}"
+            );
+        }
+    }
     let refused = run(&[scene.to_str().unwrap(), "--cores", "8"]);
     assert_eq!(refused.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&refused.stderr).contains("--cores goes with check"));
