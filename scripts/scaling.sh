@@ -14,7 +14,7 @@
 #   4. docs/scaling.md and docs/figures/scaling-efficiency.png; the costs also go to
 #      src/scaling/measured_costs.json, which `dropmpi check --cores` predicts with.
 #
-#   scripts/scaling.sh           everything (about 40 minutes on 2 cores)
+#   scripts/scaling.sh           everything (about 20-40 minutes on 2 cores)
 #   REUSE=1 scripts/scaling.sh   reuse the impact run and the cost runs (their logs)
 #                                (a stopped impact run resumes from its checkpoint)
 #   REPEATS=5 scripts/scaling.sh more repeats of the cost runs (default 3)

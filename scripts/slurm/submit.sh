@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Submit the impact chain (impact3d.sbatch) with ranks x threads sized to the
-# scene: as many ranks as slabs of 4 halo widths fit across the run's extent,
-# the rest of the node's cores as threads (scripts/cluster/layout.sh).
+# scene: the split of the node's cores the scaling model predicts fastest
+# (`dropmpi check SCENE --cores C`, read by scripts/cluster/layout.sh).
 #
 #   scripts/slurm/submit.sh SCENE [CORES_PER_NODE] [OUT]
 #   scripts/slurm/submit.sh input/impact3d.toml 64 out/impact3d
