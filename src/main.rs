@@ -16,6 +16,10 @@ use dropmpi::scene;
 use std::io::Write;
 use std::path::PathBuf;
 
+/// The most cores `check --cores` advises on: the model's loads hold a
+/// count per pair of ranks (`scaling::decompose::loads`), 134 MB at 4096.
+const MAX_CORES: usize = 4096;
+
 const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT] [--threads N]\n       dropmpi check SCENE.toml [--set key.path=value]... [--cores C]\n       dropmpi verify SNAPSHOT_OR_CHECKPOINT.h5...\n       dropmpi analyse OUT_DIR [--json] [--particles] [--rest-speed V]";
 
 struct Args {
@@ -61,8 +65,8 @@ fn parse_args(raw: &[String]) -> Result<Args, String> {
                     value
                         .parse()
                         .ok()
-                        .filter(|&c| c >= 1)
-                        .ok_or("--cores needs a whole number >= 1")?,
+                        .filter(|c| (1..=MAX_CORES).contains(c))
+                        .ok_or(format!("--cores needs a whole number from 1 to {MAX_CORES} (the layout advice predicts every split of them, up to {MAX_CORES} ranks)"))?,
                 );
             }
             "--output" => args.output = Some(rest.next().ok_or("--output needs a directory")?.clone()),

@@ -307,6 +307,15 @@ fn check_suggests_ranks_and_threads_for_a_core_count() {
             );
         }
     }
+    for bad in ["0", "4097", "many"] {
+        let refused = run(&["check", scene.to_str().unwrap(), "--cores", bad]);
+        assert_eq!(refused.status.code(), Some(2), "--cores {bad}");
+        let stderr = String::from_utf8_lossy(&refused.stderr);
+        assert!(
+            stderr.contains("--cores needs a whole number from 1 to 4096"),
+            "{stderr}"
+        );
+    }
     let refused = run(&[scene.to_str().unwrap(), "--cores", "8"]);
     assert_eq!(refused.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&refused.stderr).contains("--cores goes with check"));
