@@ -1,13 +1,15 @@
 //! Ranks x threads for a scene on C cores (`dropmpi check SCENE --cores C`),
 //! from the scaling model and the costs `scripts/scaling.sh` measured.
 //!
-//! The scene's particles are taken as spread evenly over the extent the run
-//! spans across the split axis (an impact's film at its widest fills the
-//! domain box), split into slabs by the solver's own code
-//! (`decompose::balanced_slabs`, the halo plan of `decompose::loads`), and
-//! every split P x T = C is predicted with `cost::predict`; the fastest is
-//! the advice. Pure: the costs come in as an argument
-//! (`measured_costs()` parses the copy the study writes into the source).
+//! A scene is seen in one or more states of its fluid along the split axis
+//! (`Spread`: for `check`, the unrelaxed start and, with a domain box, the
+//! same particles spread evenly across it, an impact's film at its widest).
+//! Each state is split into slabs by the solver's own code
+//! (`decompose::balanced_slabs`, the halo plan of `decompose::loads`), every
+//! split P x T = C is predicted with `cost::predict` in every state, and the
+//! split with the shortest mean step is the advice. Pure: the costs come in
+//! as an argument (`measured_costs()` parses the copy the study writes into
+//! the source).
 //!
 //! Why not a rule of thumb: the one this replaced (slabs at least four halo
 //! widths wide, the cores left over as threads) asked for 16 ranks x 16
