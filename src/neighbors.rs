@@ -48,6 +48,12 @@ impl Cutoffs {
         r
     }
 
+    /// The radius of a row's fluid neighbours: H, or h without long-range
+    /// effects (the wall's radius is for the wall part of the row).
+    pub fn fluid(&self) -> f64 {
+        self.long.unwrap_or(self.short).max(self.short)
+    }
+
     /// Every radius grown by a neighbour-list skin.
     pub fn widened(&self, skin: f64) -> Self {
         Self {

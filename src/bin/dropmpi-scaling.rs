@@ -109,7 +109,6 @@ fn read_run(dir: &str, snapshot: &str) -> Result<Run, String> {
     let skin = scene.decomposition.skin;
     let cutoffs = physics.cutoffs();
     let listed = cutoffs.widened(skin);
-    let width = |fields: Vec<dropmpi::particles::Field>| fields.iter().map(|f| f.width(3)).sum::<usize>();
     let frame = Frame::<3>::read(Path::new(snapshot))?;
     let mut parents = Parents::default();
     let mut density = Vec::new();
@@ -138,13 +137,10 @@ fn read_run(dir: &str, snapshot: &str) -> Result<Run, String> {
         wall_spacing: scene.wall.as_ref().map_or(0.5, |w| w.spacing),
         halo_width: cutoffs.max() + skin,
         radii: ListRadii {
-            fluid: listed.long.unwrap_or(listed.short).max(listed.short),
+            fluid: listed.fluid(),
             wall: listed.wall,
         },
-        declared: [
-            width(physics.fields_after_density()),
-            width(physics.fields_after_heat_flux()),
-        ],
+        declared: physics.declared_widths(),
         rebalance_every: scene.decomposition.rebalance_every,
         time: frame.time,
         step: frame.step,

@@ -192,6 +192,14 @@ impl<const D: usize> Physics<D> {
         }
     }
 
+    /// The f64 values per ghost the halo exchange sends after pass 1 and
+    /// after pass 2 (the widths of `fields_after_density` and
+    /// `fields_after_heat_flux`): what the scaling model counts.
+    pub fn declared_widths(&self) -> [usize; 2] {
+        let width = |fields: Vec<Field>| fields.iter().map(|f| f.width(D)).sum::<usize>();
+        [width(self.fields_after_density()), width(self.fields_after_heat_flux())]
+    }
+
     /// The caloric density rho* of particle i.
     #[inline]
     pub fn caloric_density_of(&self, p: &Particles<D>, i: usize) -> f64 {

@@ -216,9 +216,9 @@ pub fn check_and_lay_out(setup: &Setup, cores: Option<usize>) -> Result<String, 
     unrelaxed.scene.relax = None;
     let scene = &setup.scene;
     let axis = scene.decomposition.split_axis.index();
-    let extent = match scene.dimension {
-        2 => extent_of::<2>(&unrelaxed, axis)?,
-        _ => extent_of::<3>(&unrelaxed, axis)?,
+    let inputs = match scene.dimension {
+        2 => layout_inputs_of::<2>(&unrelaxed, axis)?,
+        _ => layout_inputs_of::<3>(&unrelaxed, axis)?,
     };
     let wall = setup
         .wall_attraction_summary()
@@ -226,8 +226,8 @@ pub fn check_and_lay_out(setup: &Setup, cores: Option<usize>) -> Result<String, 
         .unwrap_or_default();
     let layout = cores
         .map(|c| {
-            let l = suggested_layout(&extent, c);
-            let states: Vec<String> = extent
+            let l = suggested_layout(&inputs, c);
+            let states: Vec<String> = inputs
                 .states
                 .iter()
                 .zip(&l.predictions)
@@ -245,15 +245,15 @@ pub fn check_and_lay_out(setup: &Setup, cores: Option<usize>) -> Result<String, 
                 l.ranks,
                 l.threads,
                 scene.decomposition.split_axis,
-                extent.halo,
-                extent.work_per_particle - 1.0,
+                inputs.halo,
+                inputs.work_per_particle - 1.0,
                 states.join(", "),
             )
         })
         .unwrap_or_default();
     Ok(format!(
         "{} particles, {}D{wall}{}{layout}",
-        extent.particles,
+        inputs.particles,
         scene.dimension,
         if scene.relax.is_some() {
             " (relaxation not run by check; overlap checked on the unrelaxed lattice)"
@@ -267,7 +267,7 @@ pub fn check_and_lay_out(setup: &Setup, cores: Option<usize>) -> Result<String, 
 /// of its fluid along the split axis, the halo width, the work per particle
 /// and the traffic of its physics.
 #[derive(Clone, Debug)]
-pub struct SceneExtent {
+pub struct LayoutInputs {
     /// Every initial particle, wall included.
     pub particles: usize,
     /// The unrelaxed initial fluid ("start") and, when the scene has a
@@ -283,14 +283,13 @@ pub struct SceneExtent {
 }
 
 /// The unrelaxed initial state of `setup`, as the layout advice sees it.
-fn extent_of<const D: usize>(setup: &Setup, axis: usize) -> Result<SceneExtent, SceneError> {
+fn layout_inputs_of<const D: usize>(setup: &Setup, axis: usize) -> Result<LayoutInputs, SceneError> {
     let scene = &setup.scene;
     let physics = Physics::<D>::from_scene(scene, setup.rho_liquid);
     let particles = initial_particles::<D>(setup, &physics, &Domain::serial())?;
     let skin = scene.decomposition.skin;
     let cutoffs = physics.cutoffs();
-    let listed = cutoffs.widened(skin);
-    let radius = listed.long.unwrap_or(listed.short).max(listed.short);
+    let radius = cutoffs.widened(skin).fluid();
     let ball = match D {
         2 => std::f64::consts::PI * radius * radius,
         _ => 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3),
@@ -305,20 +304,15 @@ fn extent_of<const D: usize>(setup: &Setup, axis: usize) -> Result<SceneExtent, 
         let spread = Spread::even(fluid.len() as u64, b.max[axis] - b.min[axis], work_per_particle);
         states.push(("spread", spread));
     }
-    let width = |fields: Vec<crate::particles::Field>| fields.iter().map(|f| f.width(D)).sum::<usize>();
-    let declared = [
-        width(physics.fields_after_density()),
-        width(physics.fields_after_heat_flux()),
-    ];
     let costs = measured_costs();
-    Ok(SceneExtent {
+    Ok(LayoutInputs {
         particles: particles.len(),
         states,
         halo: cutoffs.max() + skin,
         work_per_particle,
         traffic: Traffic::of_solver(
             D,
-            declared,
+            physics.declared_widths(),
             costs.rebuilds_per_step,
             scene.decomposition.rebalance_every,
         ),
@@ -371,8 +365,8 @@ fn wall_points_of_rank<const D: usize>(
 
 /// Ranks x threads for `cores` cores: the split the scaling model
 /// (`scaling::advice`) predicts fastest, as a mean over the scene's states
-/// (`SceneExtent::states`), with the costs `scripts/scaling.sh` measured.
-pub fn suggested_layout(extent: &SceneExtent, cores: usize) -> Layout {
-    let states: Vec<Spread> = extent.states.iter().map(|(_, s)| s.clone()).collect();
-    best_layout(&measured_costs(), &extent.traffic, &states, extent.halo, cores)
+/// (`LayoutInputs::states`), with the costs `scripts/scaling.sh` measured.
+pub fn suggested_layout(inputs: &LayoutInputs, cores: usize) -> Layout {
+    let states: Vec<Spread> = inputs.states.iter().map(|(_, s)| s.clone()).collect();
+    best_layout(&measured_costs(), &inputs.traffic, &states, inputs.halo, cores)
 }
