@@ -488,7 +488,11 @@ impl<'d, const D: usize> Simulation<'d, D> {
             let nl = &self.neighbors;
             self.row_blocks =
                 RowBlocks::balanced(self.layout.threads, self.particles.n_owned, |i| nl.row_len(i) as u64);
-            self.built_at = self.particles.position[..self.particles.n_owned].to_vec();
+            // Refilled, not allocated anew: like the list, a fresh copy per
+            // rebuild (24 MB for a 1M-particle 3D rank) only adds page faults.
+            self.built_at.clear();
+            self.built_at
+                .extend_from_slice(&self.particles.position[..self.particles.n_owned]);
             self.rebuilds += 1;
         }
         self.pairs_visited += self.neighbors.pairs;
