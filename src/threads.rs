@@ -7,11 +7,23 @@
 //! the blocks are put back in row order. So the results have the same bits
 //! for every thread count (docs/parallel.md): only the wall-clock changes.
 //!
-//! The threads are scoped (`std::thread::scope`) and started per pass: no
-//! pool to keep, no thread outlives the data it reads, and none calls MPI
-//! (the main thread does all communication: `MPI_THREAD_FUNNELED`).
+//! The threads are a crew kept by the calling thread (`Crew`): started at
+//! its first pass of more than one block, and kept awake for a while after
+//! each pass (`STAY_AWAKE`), so that the next pass finds them running. A
+//! thread started per pass, or one that has gone to sleep, costs its core's
+//! wake-up, and on a virtual machine that goes through the host: 1-7 ms per
+//! pass was measured (docs/performance.md), where MPI ranks, which poll
+//! while they wait, pay none. No worker calls MPI (the main thread does all
+//! communication: `MPI_THREAD_FUNNELED`).
 
+use std::any::Any;
+use std::cell::RefCell;
 use std::ops::Range;
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Condvar, Mutex, PoisonError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 /// Contiguous blocks of rows `0..n`, one per thread, in row order.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -78,31 +90,32 @@ pub fn map_rows<T: Send>(blocks: &RowBlocks, row: impl Fn(usize) -> T + Sync) ->
     // Each thread writes its block's rows straight into the result: no
     // per-block vectors to concatenate (a copy of every row of every pass).
     let mut out: Vec<T> = Vec::with_capacity(n);
-    let mut spare = &mut out.spare_capacity_mut()[..n];
-    let mut parts = Vec::with_capacity(blocks.threads());
-    for b in blocks.blocks() {
-        let (part, rest) = spare.split_at_mut(b.len());
-        parts.push((b.clone(), part));
-        spare = rest;
-    }
+    let slots = RowSlots(out.spare_capacity_mut().as_mut_ptr());
     let row = &row;
-    std::thread::scope(|scope| {
-        let mut parts = parts.into_iter();
-        let (first, first_part) = parts.next().expect("at least one block");
-        let handles: Vec<_> = parts
-            .map(|(b, part)| scope.spawn(move || fill_rows(b, part, row)))
-            .collect();
-        fill_rows(first, first_part, row);
-        for handle in handles {
-            if let Err(panic) = handle.join() {
-                std::panic::resume_unwind(panic);
-            }
-        }
+    on_crew(blocks.threads(), &|k| {
+        let rows = blocks.blocks()[k].clone();
+        // SAFETY: the blocks partition 0..n (`RowBlocks`) and block k is
+        // written by job k alone, so no two threads touch one slot.
+        let slots = unsafe { std::slice::from_raw_parts_mut(slots.at(rows.start), rows.len()) };
+        fill_rows(rows, slots, row);
     });
-    // SAFETY: the blocks partition 0..n in order (`RowBlocks`), and every
-    // block's slots were written above (a panic never gets here).
+    // SAFETY: every block's slots were written above (a panic never gets here).
     unsafe { out.set_len(n) };
     out
+}
+
+/// The uninitialised slots of `map_rows`'s result, shared by its jobs.
+struct RowSlots<T>(*mut std::mem::MaybeUninit<T>);
+
+// SAFETY: the jobs write disjoint ranges of slots (see `map_rows`).
+unsafe impl<T: Send> Sync for RowSlots<T> {}
+
+impl<T> RowSlots<T> {
+    /// The slot of row `i` (`i` at most the capacity the pointer came from).
+    fn at(&self, i: usize) -> *mut std::mem::MaybeUninit<T> {
+        // SAFETY: `map_rows` reserved n slots and i <= n.
+        unsafe { self.0.add(i) }
+    }
 }
 
 /// `row(i)` into the slots of block `rows`.
@@ -122,25 +135,199 @@ pub fn map_blocks<T: Send>(blocks: &RowBlocks, work: impl Fn(Range<usize>) -> T 
     if rest.is_empty() {
         return vec![work(first.clone())];
     }
-    let work = &work;
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = rest
-            .iter()
-            .map(|b| {
-                let b = b.clone();
-                scope.spawn(move || work(b))
+    let results: Vec<Mutex<Option<T>>> = blocks.blocks().iter().map(|_| Mutex::new(None)).collect();
+    on_crew(blocks.threads(), &|k| {
+        let part = work(blocks.blocks()[k].clone());
+        *results[k].lock().unwrap_or_else(PoisonError::into_inner) = Some(part);
+    });
+    results
+        .into_iter()
+        .map(|r| {
+            r.into_inner()
+                .unwrap_or_else(PoisonError::into_inner)
+                .expect("every job ran (a panic is raised before this)")
+        })
+        .collect()
+}
+
+/// How long a worker keeps polling for the next job before it sleeps. The
+/// gaps between the passes of a step are well under this; a pause for
+/// output, or the end of a run, puts the workers to sleep.
+const STAY_AWAKE: Duration = Duration::from_millis(5);
+
+/// `job(k)` for k in `0..jobs`: job 0 on the calling thread, job k on
+/// worker k of the calling thread's crew. Returns when every job is done; a
+/// panic in any job is raised again here, after all of them have ended.
+fn on_crew(jobs: usize, job: &(dyn Fn(usize) + Sync)) {
+    CREW.with(|crew| match crew.try_borrow_mut() {
+        Ok(mut crew) => crew.run(jobs, job),
+        // A job that itself asks for blocks (none does today): its rows are
+        // the same done one after another, so the bits are too.
+        Err(_) => (0..jobs).for_each(job),
+    })
+}
+
+thread_local! {
+    /// The workers of this thread; they end with it.
+    static CREW: RefCell<Crew> = RefCell::new(Crew::default());
+}
+
+/// A job as the workers see it: `job` borrowed from `Crew::run`'s caller,
+/// its lifetime erased. `Crew::run` does not return before every worker
+/// that takes it has finished with it.
+#[derive(Clone, Copy)]
+struct Job {
+    /// The `Board::posted` count this job was posted under.
+    number: u64,
+    /// Jobs 0..jobs; worker k runs job k.
+    jobs: usize,
+    work: Option<*const (dyn Fn(usize) + Sync + 'static)>,
+}
+
+// SAFETY: `work` points to a `Sync` closure that outlives its use (`Job`).
+unsafe impl Send for Job {}
+
+/// What the calling thread and its workers share.
+struct Board {
+    /// Bumped once per job: a worker polls it for a number it has not seen.
+    posted: AtomicU64,
+    /// The job of `posted`, read under the lock together with its number.
+    job: Mutex<Job>,
+    /// Sleeping workers wait here for the next job or the end.
+    wake: Condvar,
+    /// Workers still running the current job.
+    running: AtomicUsize,
+    /// The first panic of a worker's job, raised again by `Crew::run`.
+    panic: Mutex<Option<Box<dyn Any + Send>>>,
+    stop: AtomicBool,
+}
+
+#[derive(Default)]
+struct Crew {
+    board: Option<Arc<Board>>,
+    workers: Vec<JoinHandle<()>>,
+}
+
+impl Crew {
+    fn run(&mut self, jobs: usize, job: &(dyn Fn(usize) + Sync)) {
+        let board = self.board.get_or_insert_with(|| {
+            Arc::new(Board {
+                posted: AtomicU64::new(0),
+                job: Mutex::new(Job {
+                    number: 0,
+                    jobs: 0,
+                    work: None,
+                }),
+                wake: Condvar::new(),
+                running: AtomicUsize::new(0),
+                panic: Mutex::new(None),
+                stop: AtomicBool::new(false),
             })
-            .collect();
-        let mut out = Vec::with_capacity(blocks.threads());
-        out.push(work(first.clone()));
-        for handle in handles {
-            match handle.join() {
-                Ok(part) => out.push(part),
-                Err(panic) => std::panic::resume_unwind(panic),
+        });
+        while self.workers.len() + 1 < jobs {
+            let (board, index) = (Arc::clone(board), self.workers.len() + 1);
+            self.workers.push(std::thread::spawn(move || work_for(&board, index)));
+        }
+        // SAFETY (the lifetime erasure): this function waits below until
+        // `running` is 0, that is until every worker that took the job has
+        // returned from it, also when job 0 panics; workers that do not take
+        // it never call it.
+        let work: *const (dyn Fn(usize) + Sync + 'static) = unsafe { std::mem::transmute(job) };
+        board.running.store(jobs - 1, Ordering::Relaxed);
+        {
+            let mut posted = board.job.lock().unwrap_or_else(PoisonError::into_inner);
+            let number = board.posted.load(Ordering::Relaxed) + 1;
+            *posted = Job {
+                number,
+                jobs,
+                work: Some(work),
+            };
+            board.posted.store(number, Ordering::Release);
+        }
+        board.wake.notify_all();
+        let mine = catch_unwind(AssertUnwindSafe(|| job(0)));
+        let mut polls = 0u32;
+        while board.running.load(Ordering::Acquire) != 0 {
+            polls = polls.wrapping_add(1);
+            if polls.is_multiple_of(64) {
+                std::thread::yield_now();
+            } else {
+                std::hint::spin_loop();
             }
         }
-        out
-    })
+        board.job.lock().unwrap_or_else(PoisonError::into_inner).work = None;
+        if let Err(panic) = mine {
+            resume_unwind(panic);
+        }
+        if let Some(panic) = board.panic.lock().unwrap_or_else(PoisonError::into_inner).take() {
+            resume_unwind(panic);
+        }
+    }
+}
+
+impl Drop for Crew {
+    fn drop(&mut self) {
+        let Some(board) = &self.board else { return };
+        {
+            let _job = board.job.lock().unwrap_or_else(PoisonError::into_inner);
+            board.stop.store(true, Ordering::Release);
+        }
+        board.wake.notify_all();
+        for worker in self.workers.drain(..) {
+            // A worker's own panics are caught in `work_for`; nothing to raise.
+            let _ = worker.join();
+        }
+    }
+}
+
+/// Worker `index`'s loop: wait for a job it has not seen (polling for
+/// `STAY_AWAKE`, then asleep), run its part if it has one, and go on until
+/// the crew ends.
+fn work_for(board: &Board, index: usize) {
+    let mut seen = 0u64;
+    loop {
+        let mut idle_since = Instant::now();
+        let mut polls = 0u32;
+        while board.posted.load(Ordering::Acquire) == seen {
+            if board.stop.load(Ordering::Acquire) {
+                return;
+            }
+            polls = polls.wrapping_add(1);
+            if !polls.is_multiple_of(64) {
+                std::hint::spin_loop();
+            } else if idle_since.elapsed() <= STAY_AWAKE {
+                // Polling, but giving the core to any other thread that is
+                // ready: with more threads than cores (the bitwise tests run
+                // 3 threads on 2 ranks on 2 cores) a pure spin would hold
+                // the core its own job's thread waits for.
+                std::thread::yield_now();
+            } else {
+                let job = board.job.lock().unwrap_or_else(PoisonError::into_inner);
+                let _job = board
+                    .wake
+                    .wait_while(job, |_| {
+                        board.posted.load(Ordering::Acquire) == seen && !board.stop.load(Ordering::Acquire)
+                    })
+                    .unwrap_or_else(PoisonError::into_inner);
+                idle_since = Instant::now();
+            }
+        }
+        let job = *board.job.lock().unwrap_or_else(PoisonError::into_inner);
+        seen = job.number;
+        let Some(work) = job.work.filter(|_| index < job.jobs) else {
+            continue;
+        };
+        // SAFETY: `Crew::run` keeps the closure alive until `running` is 0.
+        let result = catch_unwind(AssertUnwindSafe(|| unsafe { (*work)(index) }));
+        if let Err(panic) = result {
+            board
+                .panic
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .get_or_insert(panic);
+        }
+        board.running.fetch_sub(1, Ordering::Release);
+    }
 }
 
 #[cfg(test)]
@@ -182,6 +369,51 @@ mod tests {
             assert_partition(&blocks, n);
             assert!(blocks.threads() <= n.max(1), "{n} rows: {blocks:?}");
         }
+    }
+
+    /// A panic in a worker's block reaches the caller, after every block
+    /// has ended, and the crew runs the next pass as before.
+    #[test]
+    fn a_panic_in_a_worker_is_raised_and_the_crew_goes_on() {
+        let blocks = RowBlocks::balanced(3, 300, |_| 1);
+        let caught = std::panic::catch_unwind(|| map_rows(&blocks, |i| if i == 250 { panic!("row {i}") } else { i }));
+        let message = caught.expect_err("the panic of row 250 is raised");
+        assert_eq!(message.downcast_ref::<String>().map(String::as_str), Some("row 250"));
+        // Block 0's panic too (the calling thread's own block).
+        assert!(std::panic::catch_unwind(|| map_rows(&blocks, |i| if i == 0 { panic!("row 0") } else { i })).is_err());
+        assert_eq!(map_rows(&blocks, |i| i), (0..300).collect::<Vec<_>>());
+    }
+
+    /// Many passes in a row on the kept crew, alternating the thread count
+    /// (a crew of 4 workers running jobs for 1 to 5 threads): every pass
+    /// gives every row once, each from its own block.
+    #[test]
+    fn the_kept_crew_runs_every_pass_once() {
+        let n = 1000;
+        for pass in 0..100usize {
+            let threads = 1 + pass % 5;
+            let blocks = RowBlocks::balanced(threads, n, |_| 1);
+            let rows = map_rows(&blocks, |i| i * pass);
+            assert!(rows.iter().enumerate().all(|(i, &r)| r == i * pass), "pass {pass}");
+            let owners = map_blocks(&blocks, |b| (b.clone(), std::thread::current().id()));
+            assert_eq!(
+                owners.iter().map(|(b, _)| b.clone()).collect::<Vec<_>>(),
+                blocks.blocks()
+            );
+            let mut ids: Vec<_> = owners.iter().map(|(_, id)| format!("{id:?}")).collect();
+            ids.dedup();
+            assert_eq!(ids.len(), threads, "pass {pass}: one thread per block");
+        }
+    }
+
+    /// A block that itself asks for threads gets its rows one after
+    /// another, with the same results.
+    #[test]
+    fn a_nested_pass_runs_in_the_calling_block() {
+        let outer = RowBlocks::balanced(2, 4, |_| 1);
+        let inner = RowBlocks::balanced(3, 50, |_| 1);
+        let sums = map_rows(&outer, |k| map_rows(&inner, |i| i * k).iter().sum::<usize>());
+        assert_eq!(sums, (0..4).map(|k| k * 49 * 50 / 2).collect::<Vec<_>>());
     }
 
     #[test]
