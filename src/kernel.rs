@@ -200,6 +200,23 @@ impl<const D: usize> Kernel<D> {
         }
     }
 
+    /// `dwdr_over_r_inside` of each of `r` into `out` (the shape matched once,
+    /// so the loop is vector code); the same bits per entry.
+    #[inline]
+    pub fn dwdr_over_r_of_slice(&self, r: &[f64], out: &mut [f64]) {
+        let pairs = out.iter_mut().zip(r);
+        match self.shape {
+            KernelShape::Lucy => pairs.for_each(|(g, &r)| {
+                let o = 1.0 - r * self.inv_h;
+                *g = self.grad_coeff * o * o;
+            }),
+            KernelShape::Wendland => pairs.for_each(|(g, &r)| {
+                let o = 1.0 - r * self.inv_h;
+                *g = self.grad_coeff * o * o * o;
+            }),
+        }
+    }
+
     /// `dwdr_over_r` for a pair already known to be inside the support.
     #[inline]
     pub fn dwdr_over_r_inside(&self, r: f64) -> f64 {

@@ -245,7 +245,6 @@ impl<const D: usize> Physics<D> {
     /// Pass 1 for owned fluid particle i: reads positions, velocities and
     /// masses of its neighbours and its own u.
     fn density_row(&self, p: &Particles<D>, nl: &NeighborList, i: usize, uniform_mass: Option<f64>) -> DensityRow<D> {
-        let h2 = self.short.h * self.short.h;
         let xi = p.position[i];
         let vi = p.velocity[i];
         let mut rho = p.mass[i] * self.short.w0();
@@ -253,13 +252,12 @@ impl<const D: usize> Physics<D> {
         // divided by rho_i once rho_i is known.
         let mut grad_v = SMatrix::<f64, D, D>::zeros();
         let with_gradient = self.viscosity.is_some();
-        for_each_within(p, xi, nl.short(i), h2, |j, x_ij, r2| {
+        for_each_within(p, xi, nl.short(i), &self.short, |j, x_ij, _, r, dwdr_over_r| {
             // The same number either way; the uniform one spares a load.
             let m_j = uniform_mass.unwrap_or_else(|| p.mass[j]);
-            let r = r2.sqrt();
             rho += m_j * self.short.w_inside(r);
             if with_gradient {
-                let grad_w = x_ij * self.short.dwdr_over_r_inside(r);
+                let grad_w = x_ij * dwdr_over_r;
                 grad_v += Viscosity::gradient_pair(m_j, &(p.velocity[j] - vi), &grad_w);
             }
         });
@@ -443,7 +441,6 @@ impl<const D: usize> Physics<D> {
             return (SVector::zeros(), 0.0);
         }
         let h = self.short.h;
-        let h2 = h * h;
         let noise = self.pair_noise.map(|n| (n, n.random_scale(clock)));
         let attraction = match (&self.attraction, &self.long) {
             (Some(a), Some(long)) => Some((a, long)),
@@ -459,11 +456,10 @@ impl<const D: usize> Physics<D> {
         let mut attract_work = 0.0;
         // Core forces are per unit mass of i.
         let inv_mass_i = 1.0 / p.mass[i];
-        for_each_within(p, xi, nl.short(i), h2, |j, x_ij, r2| {
+        for_each_within(p, xi, nl.short(i), &self.short, |j, x_ij, r2, r, dwdr_over_r| {
             let m_j = uniform_mass.unwrap_or_else(|| p.mass[j]);
             let v_ij = vi - p.velocity[j];
-            let r = r2.sqrt();
-            let grad_w = x_ij * self.short.dwdr_over_r_inside(r);
+            let grad_w = x_ij * dwdr_over_r;
             let pi_ij = match &self.artificial_viscosity {
                 Some(av) => av.pair(h, &v_ij, &x_ij, r2, p.density[i], p.density[j]),
                 None => 0.0,
@@ -521,24 +517,29 @@ struct DensityRow<const D: usize> {
     stress_over_rho2: Option<SMatrix<f64, D, D>>,
 }
 
-/// `each(j, x_ij, r^2)` for the entries j of `list` with r^2 = |x_i - x_j|^2
-/// < `radius2`, in list order: the pairs of a row's short part that are
-/// inside h, without the pairs in the skin.
+/// `each(j, x_ij, r^2, r, dW/dr / r)` for the entries j of `list` with
+/// r^2 = |x_i - x_j|^2 < h^2 (h of `kernel`), in list order: the pairs of a
+/// row's short part that are inside h, without the pairs in the skin. r is
+/// `r2.sqrt()` and the last is `kernel.dwdr_over_r_inside(r)`.
 ///
-/// Why in two sweeps: a third of the short part in 3D (a fifth in 2D) lies
+/// Why in sweeps: a third of the short part in 3D (a fifth in 2D) lies
 /// in the skin, at random places in the row, so a branch on r^2 < h^2 in
 /// the pair loop is mispredicted for many pairs. The first sweep keeps the
 /// indices inside without a branch (a store and a conditional count), the
-/// second runs the pair terms on those only, in the same order: the same
-/// terms and sums as testing each pair.
+/// second takes the square roots and kernel gradients of the kept r^2 (loops
+/// the compiler turns into vector code, two or four pairs at a time, where
+/// one per pair in the pair terms would be scalar), the third runs the pair terms
+/// on those only, in the same order: the same terms and sums as testing
+/// each pair (a square root is correctly rounded at any width).
 #[inline]
 fn for_each_within<const D: usize>(
     p: &Particles<D>,
     xi: SVector<f64, D>,
     list: &[u32],
-    radius2: f64,
-    mut each: impl FnMut(usize, SVector<f64, D>, f64),
+    kernel: &Kernel<D>,
+    mut each: impl FnMut(usize, SVector<f64, D>, f64, f64, f64),
 ) {
+    let radius2 = kernel.h * kernel.h;
     use std::mem::MaybeUninit;
     const BLOCK: usize = 64;
     // Not zeroed: a row is often shorter than the scratch, and zeroing it
@@ -557,17 +558,19 @@ fn for_each_within<const D: usize>(
             r2_inside[n].write(r2);
             n += usize::from(r2 < radius2);
         }
+        // SAFETY: entries 0..n were written in this block's first sweep (n
+        // counts the writes that were kept, and each kept write was at index n).
+        let r2_kept = unsafe { &*(&r2_inside[..n] as *const [MaybeUninit<f64>] as *const [f64]) };
+        let (mut r_inside, mut dwdr_inside) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
+        let (r_kept, dwdr_kept) = (&mut r_inside[..n], &mut dwdr_inside[..n]);
+        for (r, r2) in r_kept.iter_mut().zip(r2_kept) {
+            *r = r2.sqrt();
+        }
+        kernel.dwdr_over_r_of_slice(r_kept, dwdr_kept);
         for k in 0..n {
-            // SAFETY: entry k < n was written in this block's sweep (n counts
-            // the writes that were kept, and each kept write was at index n).
-            let (j, x_ij, r2) = unsafe {
-                (
-                    inside[k].assume_init(),
-                    x_inside[k].assume_init(),
-                    r2_inside[k].assume_init(),
-                )
-            };
-            each(j as usize, x_ij, r2);
+            // SAFETY: as for `r2_kept`.
+            let (j, x_ij) = unsafe { (inside[k].assume_init(), x_inside[k].assume_init()) };
+            each(j as usize, x_ij, r2_kept[k], r_kept[k], dwdr_kept[k]);
         }
     }
 }
@@ -641,6 +644,7 @@ mod tests {
         // Every list length around the block size of 64, and one of 299.
         for len in (0..140).chain([299]) {
             let list: Vec<u32> = (1..=len as u32).collect();
+            let kernel = Kernel::<3>::new(crate::kernel::KernelShape::Lucy, 2.5);
             let radius2 = 2.5 * 2.5;
             let mut expected = Vec::new();
             for &j in &list {
@@ -651,7 +655,10 @@ mod tests {
                 }
             }
             let mut seen = Vec::new();
-            for_each_within(&p, xi, &list, radius2, |j, x_ij, r2| {
+            for_each_within(&p, xi, &list, &kernel, |j, x_ij, r2, r, dwdr_over_r| {
+                assert_eq!(r.to_bits(), r2.sqrt().to_bits(), "list of {len}: r of entry {j}");
+                let expected = kernel.dwdr_over_r_inside(r);
+                assert_eq!(dwdr_over_r.to_bits(), expected.to_bits(), "list of {len}: entry {j}");
                 seen.push((j, x_ij.map(f64::to_bits), r2.to_bits()))
             });
             assert_eq!(seen, expected, "list of {len}");
