@@ -13,11 +13,16 @@
 //!
 //! Why not a rule of thumb: the one this replaced (slabs at least four halo
 //! widths wide, the cores left over as threads) asked for 16 ranks x 16
-//! threads for a 10M-particle film on 256 cores, which the model puts far
-//! below 256 ranks x 1 thread (docs/scaling.md): a fifth of a step does not
-//! speed up with threads, while the ghosts of thin slabs cost little on one
-//! node. Which wins depends on the particle count, the spread and the
-//! costs, so the advice asks the model.
+//! threads for a 10M-particle film on 256 cores, which the model, with the
+//! costs of threads started per pass, put far below 256 ranks x 1 thread.
+//! Which wins depends on the particle count, the spread and the costs (the
+//! part of a step threads do not share was a fifth of it then, and is a
+//! hundredth or so with the kept crew), so the advice asks the model.
+//!
+//! Threads per rank stop at `MAX_THREADS_PER_RANK`: the threads of a rank
+//! share one node's memory, and the model knows neither the node's cores
+//! nor the memory bandwidth its threads share (f is measured on 2 threads
+//! and extended by Amdahl's law).
 
 use super::cost::{predict, Costs, Prediction, Traffic};
 use super::decompose::{balanced_slabs, loads, RankLoad};
@@ -145,12 +150,17 @@ impl Layout {
     }
 }
 
-/// Every split of `cores` into ranks x threads (ranks x threads = cores),
-/// threads ascending, each predicted for every state of `states` with
-/// ghosts within `halo`.
+/// The most threads per rank the advice gives: the most the scaling study
+/// models (docs/scaling.md, T = 1 to 16), and no more than the cores of a
+/// usual cluster node, which a rank's threads cannot leave.
+pub const MAX_THREADS_PER_RANK: usize = 16;
+
+/// Every split of `cores` into ranks x threads (ranks x threads = cores) with
+/// at most `MAX_THREADS_PER_RANK` threads, threads ascending, each predicted
+/// for every state of `states` with ghosts within `halo`.
 pub fn layouts(costs: &Costs, traffic: &Traffic, states: &[Spread], halo: f64, cores: usize) -> Vec<Layout> {
     let cores = cores.max(1);
-    (1..=cores)
+    (1..=cores.min(MAX_THREADS_PER_RANK))
         .filter(|&t| cores.is_multiple_of(t))
         .map(|threads| {
             let ranks = cores / threads;
@@ -231,6 +241,7 @@ mod tests {
                         cores,
                         "{particles} over {extent} on {cores} cores: {l:?}"
                     );
+                    assert!(l.threads <= MAX_THREADS_PER_RANK, "{cores} cores: {l:?}");
                 }
             }
         }
@@ -252,22 +263,26 @@ mod tests {
     }
 
     /// With perfect threads (f = 0, no unthreaded rest) and any cost per
-    /// message, a rank of C threads beats every split: one rank.
+    /// message, the fewest ranks win: one rank of C threads up to
+    /// `MAX_THREADS_PER_RANK` cores, ranks of that many threads beyond.
     #[test]
-    fn perfect_threads_give_one_rank() {
+    fn perfect_threads_give_the_fewest_ranks() {
         let costs = Costs {
             busy_serial_fraction: 0.0,
             seconds_per_particle: 0.0,
             ..measured_costs()
         };
+        let l = best_layout(&costs, &traffic(), &film(), 5.4, 16);
+        assert_eq!((l.ranks, l.threads), (1, 16));
         let l = best_layout(&costs, &traffic(), &film(), 5.4, 64);
-        assert_eq!((l.ranks, l.threads), (1, 64));
+        assert_eq!((l.ranks, l.threads), (4, MAX_THREADS_PER_RANK));
     }
 
     /// A dearer byte never asks for more ranks, and bytes dear enough ask
-    /// for one rank (a slab's ghosts per rank do not shrink with more
-    /// slabs, so only one rank avoids them). A small drop (the 3D impact's
-    /// 25k particles, 28 wide) does not get a rank per core: its slabs
+    /// for one rank where one rank may take all the cores (a slab's ghosts
+    /// per rank do not shrink with more slabs, so only one rank avoids
+    /// them). A small drop (the 3D impact's 25k particles, 28 wide) does
+    /// not get a rank per core: its slabs
     /// would be a fiftieth of the halo wide, each holding most of the drop as
     /// ghosts.
     #[test]
@@ -277,14 +292,21 @@ mod tests {
         let dear = best_layout(&costs.bytes_times(100.0), &traffic(), &film(), 5.4, 256);
         assert!(dear.ranks <= cheap.ranks, "{cheap:?} then {dear:?}");
         let dearest = best_layout(&costs.bytes_times(1e4), &traffic(), &film(), 5.4, 256);
-        assert_eq!((dearest.ranks, dearest.threads), (1, 256), "{dearest:?}");
+        assert!(dearest.ranks <= dear.ranks, "{dear:?} then {dearest:?}");
+        let dearest_on_one_node = best_layout(&costs.bytes_times(1e4), &traffic(), &film(), 5.4, 16);
+        assert_eq!(
+            (dearest_on_one_node.ranks, dearest_on_one_node.threads),
+            (1, 16),
+            "{dearest_on_one_node:?}"
+        );
         let small = [Spread::even(24_656, 28.2, 1169.0)];
         let drop = best_layout(&costs, &traffic(), &small, 5.4, 256);
         assert!(drop.ranks < 256 && drop.threads > 1, "{drop:?}");
     }
 
-    /// The advice is the split of the shortest mean step over the states,
-    /// and one rank has no messages: 48 cores of the film and of the ball.
+    /// The advice is the split of the shortest mean step over the states
+    /// (48 cores of the film and of the ball), and one rank has no messages
+    /// (16 cores).
     #[test]
     fn the_advice_is_the_fastest_of_all_splits() {
         let costs = measured_costs();
@@ -296,18 +318,7 @@ mod tests {
         let splits: Vec<_> = all.iter().map(|l| (l.ranks, l.threads)).collect();
         assert_eq!(
             splits,
-            [
-                (48, 1),
-                (24, 2),
-                (16, 3),
-                (12, 4),
-                (8, 6),
-                (6, 8),
-                (4, 12),
-                (3, 16),
-                (2, 24),
-                (1, 48)
-            ]
+            [(48, 1), (24, 2), (16, 3), (12, 4), (8, 6), (6, 8), (4, 12), (3, 16)]
         );
         let best = best_layout(&costs, &traffic(), &states, 5.4, 48);
         assert!(
@@ -315,8 +326,12 @@ mod tests {
             "{best:?} of {all:?}"
         );
         assert!(all.iter().all(|l| l.predictions.len() == 2));
-        assert_eq!(all[9].predictions[0].communication, 0.0);
         assert!(all[0].predictions[0].communication > 0.0);
+        let one_rank = layouts(&costs, &traffic(), &states, 5.4, 16)
+            .pop()
+            .expect("16 x 1 to 1 x 16");
+        assert_eq!((one_rank.ranks, one_rank.threads), (1, 16));
+        assert_eq!(one_rank.predictions[0].communication, 0.0);
         // The packed ball's slabs are thinner: more ghosts, a longer step.
         assert!(all[0].predictions[1].step > all[0].predictions[0].step);
     }

@@ -13,7 +13,7 @@ pub mod relax;
 use crate::domain::Domain;
 use crate::particles::{Kind, Particles};
 use crate::physics::Physics;
-use crate::scaling::advice::{best_layout, measured_costs, Layout, Spread};
+use crate::scaling::advice::{best_layout, measured_costs, Layout, Spread, MAX_THREADS_PER_RANK};
 use crate::scaling::cost::Traffic;
 use crate::scene::init::{drop_particle_count, for_each_lattice_point};
 use crate::scene::schema::{Scene, WallSection, WallShape};
@@ -241,9 +241,10 @@ pub fn check_and_lay_out(setup: &Setup, cores: Option<usize>) -> Result<String, 
                 })
                 .collect();
             format!(
-                "\nlayout for {c} cores: {} ranks x {} threads (the split the scaling model predicts fastest, slabs across {:?}, halo {:.2}, {:.0} list entries per particle; efficiency {}; docs/cluster.md)",
+                "\nlayout for {c} cores: {} ranks x {} threads (the split the scaling model predicts fastest with at most {} threads per rank, slabs across {:?}, halo {:.2}, {:.0} list entries per particle; efficiency {}; docs/cluster.md)",
                 l.ranks,
                 l.threads,
+                MAX_THREADS_PER_RANK,
                 scene.decomposition.split_axis,
                 inputs.halo,
                 inputs.work_per_particle - 1.0,
