@@ -539,9 +539,9 @@ fn for_each_within<const D: usize>(
     kernel: &Kernel<D>,
     mut each: impl FnMut(usize, SVector<f64, D>, f64, f64, f64),
 ) {
-    let radius2 = kernel.h * kernel.h;
     use std::mem::MaybeUninit;
     const BLOCK: usize = 64;
+    let radius2 = kernel.h * kernel.h;
     // Not zeroed: a row is often shorter than the scratch, and zeroing it
     // per row was a memset of 2 KB for every row of both passes (3.6 % of a
     // 2D step). Only the first n entries, all written, are read.
