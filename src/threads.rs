@@ -256,10 +256,13 @@ impl Crew {
             }
         }
         board.job.lock().unwrap_or_else(PoisonError::into_inner).work = None;
+        // Taken before either is raised: a worker's panic left on the board
+        // would be raised again by the next, sound pass.
+        let theirs = board.panic.lock().unwrap_or_else(PoisonError::into_inner).take();
         if let Err(panic) = mine {
             resume_unwind(panic);
         }
-        if let Some(panic) = board.panic.lock().unwrap_or_else(PoisonError::into_inner).take() {
+        if let Some(panic) = theirs {
             resume_unwind(panic);
         }
     }
@@ -382,6 +385,19 @@ mod tests {
         // Block 0's panic too (the calling thread's own block).
         assert!(std::panic::catch_unwind(|| map_rows(&blocks, |i| if i == 0 { panic!("row 0") } else { i })).is_err());
         assert_eq!(map_rows(&blocks, |i| i), (0..300).collect::<Vec<_>>());
+    }
+
+    /// When the calling thread's block and a worker's both panic, the
+    /// caller's panic is raised and the worker's is not left for the next
+    /// pass.
+    #[test]
+    fn two_panics_in_one_pass_leave_nothing_for_the_next() {
+        let blocks = RowBlocks::balanced(2, 100, |_| 1);
+        let caught =
+            std::panic::catch_unwind(|| map_rows(&blocks, |i| if i == 0 || i == 99 { panic!("row {i}") } else { i }));
+        let message = caught.expect_err("a panic is raised");
+        assert_eq!(message.downcast_ref::<String>().map(String::as_str), Some("row 0"));
+        assert_eq!(map_rows(&blocks, |i| i), (0..100).collect::<Vec<_>>());
     }
 
     /// Many passes in a row on the kept crew, alternating the thread count
