@@ -256,6 +256,28 @@ impl<const D: usize> Particles<D> {
         }
     }
 
+    /// Set particle i's derived fields (those `fit_derived` sizes: density,
+    /// temperature, pressure and the rest pass 1 and 2 write) to 0, the value
+    /// a particle has when it arrives on a rank or is read from a checkpoint.
+    /// For a particle no pass computes any more (an excluded one): its rows
+    /// then read the same on every rank count and after a restart, whether or
+    /// not it changed rank.
+    pub fn clear_derived(&mut self, i: usize) {
+        self.density[i] = 0.0;
+        self.temperature[i] = 0.0;
+        self.pressure[i] = 0.0;
+        self.pressure_over_rho2[i] = 0.0;
+        if self.fields.stress_tensor {
+            self.stress_over_rho2[i] = SMatrix::zeros();
+        }
+        if self.fields.long_density {
+            self.density_long[i] = 0.0;
+        }
+        if self.fields.heat_flux {
+            self.heat_flux_over_rho2[i] = SVector::zeros();
+        }
+    }
+
     /// The mass of every particle, owned and ghosts, when they all have the
     /// same (the scenes' case: one material mass); None otherwise. O(N),
     /// once per pass: a pair loop then uses the number instead of loading

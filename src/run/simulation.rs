@@ -400,6 +400,10 @@ impl<'d, const D: usize> Simulation<'d, D> {
                 // budget (momentum_*, excluded_energy); it also keeps its
                 // acceleration for the half kick still due (kick_just_excluded).
                 p.kind[i] = Kind::Excluded;
+                // No pass computes its density, pressure or temperature any
+                // more, and the next step rebuilds the lists without it: 0,
+                // as on a rank it migrates to (docs/user-guide.md, kind 2).
+                p.clear_derived(i);
                 self.excluded += 1;
                 excluded.push(i);
             }

@@ -235,6 +235,33 @@ fn rebuild_every_step_keeps_the_contract() {
     assert_identical(&formation(1).0, &formation(3).0, "noskin, 1 vs 3 ranks");
 }
 
+/// Particles that leave the box are excluded (`domain.escape = "exclude"`)
+/// and later change rank when the faces move: their snapshot rows (density,
+/// pressure, temperature) are the serial run's. The hot block's first
+/// exclusions are at step 5419; before the fix, rows of excluded particles
+/// that had moved to another rank read 0 there and kept their last values on
+/// 1 rank, from step 9000 on.
+#[test]
+fn excluded_particles_that_change_rank_keep_the_contract() {
+    let serial = check_contract(
+        "excluded",
+        "stress/hot.toml",
+        &["output.snapshot_every=1000", "decomposition.rebalance_every=50"],
+        &[2],
+    );
+    let log = std::fs::read_to_string(serial.join("diagnostics.csv")).unwrap();
+    let header: Vec<&str> = log.lines().next().unwrap().split(',').collect();
+    let column = header
+        .iter()
+        .position(|c| *c == "n_excluded")
+        .expect("an n_excluded column");
+    let last = log.lines().last().unwrap().split(',').nth(column).unwrap();
+    assert!(
+        last.parse::<f64>().unwrap() >= 8.0,
+        "only {last} particles excluded: the case tests nothing"
+    );
+}
+
 /// A state that goes bad on some rank stops every rank at the same step with
 /// the same message (the failing particle with the lowest id), exit 3, and
 /// the last good state they write together is the serial one.
