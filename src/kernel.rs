@@ -195,8 +195,8 @@ impl<const D: usize> Kernel<D> {
     pub fn dwdr_over_r_of_block<const N: usize>(&self, r: &[f64; N]) -> [f64; N] {
         let one_minus = r.map(|r| 1.0 - r * self.inv_h);
         match self.shape {
-            KernelShape::Lucy => one_minus.map(|o| self.grad_coeff * o * o),
-            KernelShape::Wendland => one_minus.map(|o| self.grad_coeff * o * o * o),
+            KernelShape::Lucy => one_minus.map(|o| lucy_gradient(self.grad_coeff, o)),
+            KernelShape::Wendland => one_minus.map(|o| wendland_gradient(self.grad_coeff, o)),
         }
     }
 
@@ -206,14 +206,10 @@ impl<const D: usize> Kernel<D> {
     pub fn dwdr_over_r_of_slice(&self, r: &[f64], out: &mut [f64]) {
         let pairs = out.iter_mut().zip(r);
         match self.shape {
-            KernelShape::Lucy => pairs.for_each(|(g, &r)| {
-                let o = 1.0 - r * self.inv_h;
-                *g = self.grad_coeff * o * o;
-            }),
-            KernelShape::Wendland => pairs.for_each(|(g, &r)| {
-                let o = 1.0 - r * self.inv_h;
-                *g = self.grad_coeff * o * o * o;
-            }),
+            KernelShape::Lucy => pairs.for_each(|(g, &r)| *g = lucy_gradient(self.grad_coeff, 1.0 - r * self.inv_h)),
+            KernelShape::Wendland => {
+                pairs.for_each(|(g, &r)| *g = wendland_gradient(self.grad_coeff, 1.0 - r * self.inv_h))
+            }
         }
     }
 
@@ -223,8 +219,22 @@ impl<const D: usize> Kernel<D> {
         debug_assert!(r < self.h);
         let one_minus = 1.0 - r * self.inv_h;
         match self.shape {
-            KernelShape::Lucy => self.grad_coeff * one_minus * one_minus,
-            KernelShape::Wendland => self.grad_coeff * one_minus * one_minus * one_minus,
+            KernelShape::Lucy => lucy_gradient(self.grad_coeff, one_minus),
+            KernelShape::Wendland => wendland_gradient(self.grad_coeff, one_minus),
         }
     }
+}
+
+/// dW/dr / r of the Lucy kernel inside its support, from its coefficient and
+/// o = 1 - r/h: the one place the formula is written (the single, block and
+/// slice forms above all call it, so they give the same bits).
+#[inline(always)]
+fn lucy_gradient(grad_coeff: f64, o: f64) -> f64 {
+    grad_coeff * o * o
+}
+
+/// `lucy_gradient` for the Wendland C2 kernel.
+#[inline(always)]
+fn wendland_gradient(grad_coeff: f64, o: f64) -> f64 {
+    grad_coeff * o * o * o
 }
