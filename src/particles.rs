@@ -55,6 +55,41 @@ impl Kind {
     }
 }
 
+/// `$body` with `$v` bound to each derived column (those the passes write)
+/// of `$p` in turn: part of `for_each_column!`, and what `clear_derived` resets.
+macro_rules! for_each_derived {
+    ($p:expr, $v:ident => $body:expr) => {{
+        {
+            let $v = &mut $p.density;
+            $body;
+        }
+        {
+            let $v = &mut $p.density_long;
+            $body;
+        }
+        {
+            let $v = &mut $p.temperature;
+            $body;
+        }
+        {
+            let $v = &mut $p.pressure;
+            $body;
+        }
+        {
+            let $v = &mut $p.pressure_over_rho2;
+            $body;
+        }
+        {
+            let $v = &mut $p.stress_over_rho2;
+            $body;
+        }
+        {
+            let $v = &mut $p.heat_flux_over_rho2;
+            $body;
+        }
+    }};
+}
+
 /// Apply `$body` to every per-particle column (`$v` is `&mut Vec<_>` of
 /// each in turn), so that adding a field cannot miss one of the operations
 /// that reshape the storage.
@@ -96,34 +131,7 @@ macro_rules! for_each_column {
             let $v = &mut $p.energy_rate;
             $body;
         }
-        {
-            let $v = &mut $p.density;
-            $body;
-        }
-        {
-            let $v = &mut $p.density_long;
-            $body;
-        }
-        {
-            let $v = &mut $p.temperature;
-            $body;
-        }
-        {
-            let $v = &mut $p.pressure;
-            $body;
-        }
-        {
-            let $v = &mut $p.pressure_over_rho2;
-            $body;
-        }
-        {
-            let $v = &mut $p.stress_over_rho2;
-            $body;
-        }
-        {
-            let $v = &mut $p.heat_flux_over_rho2;
-            $body;
-        }
+        for_each_derived!($p, $v => $body);
     }};
 }
 
@@ -256,26 +264,17 @@ impl<const D: usize> Particles<D> {
         }
     }
 
-    /// Set particle i's derived fields (those `fit_derived` sizes: density,
+    /// Set particle i's derived fields (`for_each_derived!`: density,
     /// temperature, pressure and the rest pass 1 and 2 write) to 0, the value
     /// a particle has when it arrives on a rank or is read from a checkpoint.
     /// For a particle no pass computes any more (an excluded one): its rows
     /// then read the same on every rank count and after a restart, whether or
     /// not it changed rank.
     pub fn clear_derived(&mut self, i: usize) {
-        self.density[i] = 0.0;
-        self.temperature[i] = 0.0;
-        self.pressure[i] = 0.0;
-        self.pressure_over_rho2[i] = 0.0;
-        if self.fields.stress_tensor {
-            self.stress_over_rho2[i] = SMatrix::zeros();
-        }
-        if self.fields.long_density {
-            self.density_long[i] = 0.0;
-        }
-        if self.fields.heat_flux {
-            self.heat_flux_over_rho2[i] = SVector::zeros();
-        }
+        // An optional field that is off is empty: nothing to reset there.
+        for_each_derived!(self, v => if let Some(x) = v.get_mut(i) {
+            *x = nalgebra::zero()
+        });
     }
 
     /// The mass of every particle, owned and ghosts, when they all have the
@@ -436,5 +435,45 @@ mod tests {
         assert_eq!(Kind::from_code(Kind::ALL.len() as u8), None);
         assert_eq!(Kind::from_code(u8::MAX), None);
         assert_eq!(Kind::code_list(), "0 fluid, 1 wall, 2 excluded");
+    }
+
+    /// `clear_derived` zeroes every derived field of one particle, the
+    /// optional ones too when they are on, and leaves the others' rows.
+    #[test]
+    fn clear_derived_zeroes_one_row_of_every_derived_field() {
+        for optional in [false, true] {
+            let mut p = Particles::<2>::default();
+            for id in 0..2 {
+                p.push(id, Kind::Fluid, 0, 1.0, SVector::zeros(), SVector::zeros(), 0.5);
+            }
+            p.resize_derived(optional, optional, optional);
+            for v in [
+                &mut p.density,
+                &mut p.density_long,
+                &mut p.temperature,
+                &mut p.pressure,
+                &mut p.pressure_over_rho2,
+            ] {
+                v.fill(1.0);
+            }
+            p.stress_over_rho2.fill(SMatrix::repeat(1.0));
+            p.heat_flux_over_rho2.fill(SVector::repeat(1.0));
+            p.clear_derived(0);
+            assert_eq!(
+                (p.density[0], p.temperature[0], p.pressure[0], p.pressure_over_rho2[0]),
+                (0.0, 0.0, 0.0, 0.0)
+            );
+            assert_eq!(
+                (p.density[1], p.internal_energy[0]),
+                (1.0, 0.5),
+                "another row or a state field changed"
+            );
+            if optional {
+                assert_eq!(p.density_long[0], 0.0);
+                assert_eq!(p.stress_over_rho2[0], SMatrix::<f64, 2, 2>::zeros());
+                assert_eq!(p.heat_flux_over_rho2[0], SVector::<f64, 2>::zeros());
+                assert_eq!(p.density_long[1], 1.0);
+            }
+        }
     }
 }
