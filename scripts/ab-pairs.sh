@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Paired A/B timing (a benchmark, not a test): the step loop's wall-clock of
+# two configurations, run alternately in ABBA order so that a slow minute of
+# the shared machine falls on both. Prints one line per pair: A's and B's
+# seconds and 100 (A / B - 1), so a positive number means B was faster.
+#
+#   scripts/ab-pairs.sh N "RANKS BINARY THREADS" "RANKS BINARY THREADS" [--set key=value]...
+#   SCENE=input/bench/drop2d.toml scripts/ab-pairs.sh ...   (default: the 3D bench drop)
+#
+# Example, the attempts in docs/performance.md (20 steps of the 3D ball, 1 x 1,
+# a build of the commit before against the working tree's):
+#   scripts/ab-pairs.sh 4 "1 /path/to/old/dropmpi 1" "1 target/release/dropmpi 1" \
+#     --set run.steps=20 --set drop.0.diameter=37.9
+set -uo pipefail
+cd "$(dirname "$0")/.."
+if (( $# < 3 )) || ! [[ "$1" =~ ^[1-9][0-9]*$ ]]; then
+  sed -n '2,13p' "$0" >&2
+  exit 2
+fi
+n=$1; a=$2; b=$3; shift 3
+read -ra mpirun <<< "${DROPMPI_MPIRUN:-mpirun}"
+scene=${SCENE:-input/bench/drop3d.toml}
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+run() { # "RANKS BINARY THREADS" [--set ...] -> seconds of the step loop
+  local config=$1 ranks bin threads
+  shift
+  read -r ranks bin threads <<< "$config"
+  # Only when asked: a binary from before --threads existed refuses it.
+  local thread_args=()
+  [[ "$threads" != 1 ]] && thread_args=(--threads "$threads")
+  if ! RUST_LOG=info "${mpirun[@]}" -n "$ranks" "$bin" "$scene" "$@" "${thread_args[@]}" --output "$out/run" > "$out/log" 2>&1; then
+    echo "ab-pairs: $config failed; its log:" >&2
+    cat "$out/log" >&2
+    exit 1
+  fi
+  grep -o 'done: .* in [0-9.]* s' "$out/log" | grep -o '[0-9.]* s$' | tr -d ' s'
+}
+for ((k = 1; k <= n; k++)); do
+  if (( k % 2 )); then ta=$(run "$a" "$@") || exit 1; tb=$(run "$b" "$@") || exit 1
+  else tb=$(run "$b" "$@") || exit 1; ta=$(run "$a" "$@") || exit 1; fi
+  echo "$k $ta $tb $(awk -v x="$ta" -v y="$tb" 'BEGIN { printf "%+.1f", 100 * (x / y - 1) }')"
+done
