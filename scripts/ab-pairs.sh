@@ -12,14 +12,15 @@
 #   scripts/ab-pairs.sh 4 "1 /path/to/old/dropmpi 1" "1 target/release/dropmpi 1" \
 #     --set run.steps=20 --set drop.0.diameter=37.9
 set -uo pipefail
-cd "$(dirname "$0")/.."
+# No cd: binaries and SCENE are taken relative to where the script is called.
+root=$(cd "$(dirname "$0")/.." && pwd)
 if (( $# < 3 )) || ! [[ "$1" =~ ^[1-9][0-9]*$ ]]; then
   sed -n '2,13p' "$0" >&2
   exit 2
 fi
 n=$1; a=$2; b=$3; shift 3
 read -ra mpirun <<< "${DROPMPI_MPIRUN:-mpirun}"
-scene=${SCENE:-input/bench/drop3d.toml}
+scene=${SCENE:-$root/input/bench/drop3d.toml}
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 run() { # "RANKS BINARY THREADS" [--set ...] -> seconds of the step loop
