@@ -80,6 +80,16 @@ pub struct NeighborList {
     pub end: Vec<u32>,
     /// End of the short part of row i (`start[i]..short_end[i]` has r < h).
     pub short_end: Vec<u32>,
+    /// Where the neighbours above particle i in the canonical order begin
+    /// in its short part (`short_upper[i]..short_end[i]`) and in its long
+    /// part (`long_upper[i]..end[i]`): each part is in that order, so the
+    /// neighbours below i come first in both.
+    pub short_upper: Vec<u32>,
+    pub long_upper: Vec<u32>,
+    /// The position of every particle (owned and ghosts) in the canonical
+    /// order of this build: (cell of the global grid, last axis slowest;
+    /// global id). Positions of two particles compare as on any rank.
+    pub canonical: Vec<u32>,
     pub fluid: Vec<Vec<u32>>,
     pub wall_start: Vec<u32>,
     pub wall_end: Vec<u32>,
@@ -106,6 +116,28 @@ impl NeighborList {
     #[inline]
     pub fn long_only(&self, i: usize) -> &[u32] {
         &self.fluid[self.segment[i] as usize][self.short_end[i] as usize..self.end[i] as usize]
+    }
+
+    /// The neighbours of row i above it in the canonical order: those of
+    /// its short part, then those of its long part, each in list order.
+    #[inline]
+    pub fn upper(&self, i: usize) -> (&[u32], &[u32]) {
+        let seg = &self.fluid[self.segment[i] as usize];
+        (
+            &seg[self.short_upper[i] as usize..self.short_end[i] as usize],
+            &seg[self.long_upper[i] as usize..self.end[i] as usize],
+        )
+    }
+
+    /// The neighbours of row i below it in the canonical order: those of
+    /// its short part, then those of its long part (each in that order).
+    #[inline]
+    pub fn lower(&self, i: usize) -> (&[u32], &[u32]) {
+        let seg = &self.fluid[self.segment[i] as usize];
+        (
+            &seg[self.start[i] as usize..self.short_upper[i] as usize],
+            &seg[self.short_end[i] as usize..self.long_upper[i] as usize],
+        )
     }
 
     /// Wall particles within the wall core radius.
@@ -301,6 +333,9 @@ pub fn rebuild<const D: usize>(
         start: old.start,
         end: old.end,
         short_end: old.short_end,
+        short_upper: old.short_upper,
+        long_upper: old.long_upper,
+        canonical: old.canonical,
         wall_start: old.wall_start,
         wall_end: old.wall_end,
         ..Default::default()
@@ -309,6 +344,8 @@ pub fn rebuild<const D: usize>(
         &mut list.start,
         &mut list.end,
         &mut list.short_end,
+        &mut list.short_upper,
+        &mut list.long_upper,
         &mut list.wall_start,
         &mut list.wall_end,
     ] {
@@ -317,12 +354,19 @@ pub fn rebuild<const D: usize>(
     }
     list.segment.clear();
     list.segment.resize(n_owned, 0);
+    list.canonical.clear();
+    list.canonical.resize(n_all, 0);
+    for (k, o) in order.iter().enumerate() {
+        list.canonical[o.2 as usize] = k as u32;
+    }
     for (k, part) in parts.into_iter().enumerate() {
         for row in &part.rows {
             let i = row.i as usize;
             list.segment[i] = k as u16;
             list.start[i] = row.start;
             list.short_end[i] = row.short_end;
+            list.short_upper[i] = row.short_upper;
+            list.long_upper[i] = row.long_upper;
             list.end[i] = row.end;
             list.wall_start[i] = row.wall_start;
             list.wall_end[i] = row.wall_end;
@@ -332,6 +376,77 @@ pub fn rebuild<const D: usize>(
         list.wall.push(part.wall);
     }
     list
+}
+
+/// What a pass that takes each pair once (`physics::attraction`) needs
+/// besides the list: for every block of rows (one per thread), its rows in
+/// the canonical order, and the particles outside the block that are below
+/// some of its rows in that order (ghosts, or rows of other blocks), each
+/// with those rows. A pair inside a block is computed once, by its lower
+/// row; a pair across the block's edge is computed by both sides.
+#[derive(Clone, Debug, Default)]
+pub struct PairOncePlan {
+    pub blocks: Vec<BlockSources>,
+}
+
+/// One block's part of a `PairOncePlan`.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct BlockSources {
+    /// The block's rows, in the canonical order.
+    pub rows: Vec<u32>,
+    /// The particles outside the block below some of its rows, in the
+    /// canonical order; source k reaches `targets[targets_end[k-1]..targets_end[k]]`.
+    pub sources: Vec<u32>,
+    pub targets_end: Vec<u32>,
+    pub targets: Vec<u32>,
+}
+
+impl BlockSources {
+    /// The rows of the block that source k is below.
+    #[inline]
+    pub fn targets_of(&self, k: usize) -> &[u32] {
+        let start = if k == 0 { 0 } else { self.targets_end[k - 1] as usize };
+        &self.targets[start..self.targets_end[k] as usize]
+    }
+}
+
+impl PairOncePlan {
+    /// The plan of list `nl` with its rows in `blocks` (made on their threads).
+    pub fn new(nl: &NeighborList, blocks: &RowBlocks) -> Self {
+        let parts = map_blocks(blocks, |rows| {
+            let mut own: Vec<u32> = rows.clone().map(|i| i as u32).collect();
+            own.sort_unstable_by_key(|&i| nl.canonical[i as usize]);
+            // (canonical position of the source, source, row), sorted.
+            let mut pairs: Vec<(u32, u32, u32)> = Vec::new();
+            for j in rows.clone() {
+                let (short, long) = nl.lower(j);
+                for &i in short.iter().chain(long) {
+                    if !rows.contains(&(i as usize)) {
+                        pairs.push((nl.canonical[i as usize], i, j as u32));
+                    }
+                }
+            }
+            pairs.sort_unstable();
+            let mut part = BlockSources {
+                rows: own,
+                ..Default::default()
+            };
+            for (k, &(_, i, j)) in pairs.iter().enumerate() {
+                if k == 0 || pairs[k - 1].1 != i {
+                    if k > 0 {
+                        part.targets_end.push(k as u32);
+                    }
+                    part.sources.push(i);
+                }
+                part.targets.push(j);
+            }
+            if !pairs.is_empty() {
+                part.targets_end.push(pairs.len() as u32);
+            }
+            part
+        });
+        Self { blocks: parts }
+    }
 }
 
 /// The squared search radii of a build.
@@ -360,6 +475,8 @@ struct RowSpan {
     i: u32,
     start: u32,
     short_end: u32,
+    short_upper: u32,
+    long_upper: u32,
     end: u32,
     wall_start: u32,
     wall_end: u32,
@@ -399,7 +516,7 @@ impl<const D: usize> Grid<'_, D> {
                 }
                 ranges.push(range_of(key_of(&c)));
             }
-            for &(_, _, i) in &self.order[first..last] {
+            for (rank_i, &(_, _, i)) in (first..).zip(&self.order[first..last]) {
                 let i = i as usize;
                 // Rows exist for owned fluid particles only; the rest stay empty.
                 if i >= n_owned || particles.kind[i] != Kind::Fluid {
@@ -409,20 +526,26 @@ impl<const D: usize> Grid<'_, D> {
                 let start = out.fluid.len() as u32;
                 let wall_start = out.wall.len() as u32;
                 long_scratch.clear();
+                // Entries below i in the canonical order (the stencil and
+                // the cells' runs visit it in that order).
+                let (mut short_below, mut long_below) = (0u32, 0u32);
                 for &(a, b) in &ranges {
-                    for &(_, _, j) in &self.order[a..b] {
+                    for (rank_j, &(_, _, j)) in (a..).zip(&self.order[a..b]) {
                         let j = j as usize;
                         if j == i {
                             continue;
                         }
                         let r2 = (particles.position[j] - xi).norm_squared();
+                        let below = u32::from(rank_j < rank_i);
                         match particles.kind[j] {
                             Kind::Fluid => {
                                 if r2 < radii.short {
                                     out.fluid.push(j as u32);
+                                    short_below += below;
                                 } else if let Some(l2) = radii.long {
                                     if r2 < l2 {
                                         long_scratch.push(j as u32);
+                                        long_below += below;
                                     }
                                 }
                             }
@@ -443,6 +566,8 @@ impl<const D: usize> Grid<'_, D> {
                     i: i as u32,
                     start,
                     short_end,
+                    short_upper: start + short_below,
+                    long_upper: short_end + long_below,
                     end: out.fluid.len() as u32,
                     wall_start,
                     wall_end: out.wall.len() as u32,

@@ -7,7 +7,9 @@
 //!   du_i/dt += -a m_j v_ij . grad_i W_ij(H)
 
 use crate::kernel::Kernel;
+use crate::neighbors::{BlockSources, NeighborList, PairOncePlan};
 use crate::particles::Particles;
+use crate::threads::{map_blocks, RowBlocks};
 use nalgebra::SVector;
 
 /// Scene section `[attraction]`.
@@ -29,9 +31,9 @@ impl Attraction {
     }
 
     /// One pair's term of the first sum that `sums` scales, m_j grad_i W_ij(H),
-    /// for a pair at distance r < H. The force pass adds it for every
-    /// neighbour (short and long part of the row alike); the mass goes into
-    /// the kernel factor first, so the sum is the one the scaling factors out.
+    /// for a pair at distance r < H (`row_sums` adds it for every neighbour,
+    /// short and long part of the row alike); the mass goes into the kernel
+    /// factor first, so the sum is the one the scaling factors out.
     #[inline]
     pub fn gradient_term<const D: usize>(
         long: &Kernel<D>,
@@ -48,52 +50,132 @@ impl Attraction {
         m_j * long.dwdr_over_r_inside(r)
     }
 
-    /// The attraction's two sums over `list`, the fluid row of particle i
-    /// (its pairs within H + skin), added to `grad_sum` and `work_sum` in
-    /// list order: the same bits as adding `gradient_term` and `work_term`
-    /// pair by pair and skipping the pairs at r >= H.
-    ///
-    /// Why it is written in blocks of `LANES` pairs: the pair terms of a
-    /// block are computed without a branch (a pair in the skin gets a zero
-    /// factor), which the compiler turns into vector code (the square roots
-    /// four or two at a time) and which spares the branch mispredictions of
-    /// the pairs in the skin (a fifth of the row in 3D). The sums then
-    /// take the terms one by one in list order. A zero term changes no sum:
-    /// both start at +0 and a sum of floats that starts at +0 is never -0,
-    /// so adding +0 or -0 leaves its bits unchanged.
-    ///
-    /// `uniform_mass`: the mass every particle has, when they all have the
-    /// same (`Particles::uniform_mass`): the same number, without loading
-    /// it for every pair.
-    #[inline]
-    pub fn add_row<const D: usize, const ENERGY: bool>(
+    /// The attraction's two sums (as `sums` takes them) of every row of
+    /// `nl`, in row order, each pair computed once (docs/parallel.md, the
+    /// determinism contract). The sums of row i are
+    ///   S_i = (terms of its neighbours below it in the canonical order, in
+    ///          that order) + (terms of those above it: its short part's,
+    ///          then its long part's, each in list order),
+    /// terms of pairs at r >= H left out. Row i computes the pair terms of
+    /// its upper neighbours; each such pair's term seen from j is the same
+    /// arithmetic with the signs of x_ij and v_ij flipped and m_i for m_j,
+    /// so row i hands it to j's lower sum, exactly the term j would compute.
+    /// The lower sum of a row therefore receives its terms in the canonical
+    /// order of the rows below it: blocks take their rows in that order,
+    /// and the particles outside a block (ghosts, other blocks' rows; in
+    /// `plan`) give their terms at their place in it. A row's sums thus
+    /// depend on the global particle set only, not on ranks, threads or
+    /// storage order.
+    pub fn row_sums<const D: usize, const ENERGY: bool>(
         long: &Kernel<D>,
-        list: &[u32],
+        nl: &NeighborList,
+        plan: &PairOncePlan,
+        blocks: &RowBlocks,
         p: &Particles<D>,
-        i: usize,
-        uniform_mass: Option<f64>,
-        grad_sum: &mut SVector<f64, D>,
-        work_sum: &mut f64,
-    ) {
-        match uniform_mass {
-            Some(m) => Self::add_row_with::<D, ENERGY>(long, list, p, i, |_| m, grad_sum, work_sum),
-            None => Self::add_row_with::<D, ENERGY>(long, list, p, i, |j| p.mass[j], grad_sum, work_sum),
+    ) -> Vec<(SVector<f64, D>, f64)> {
+        let uniform_mass = p.uniform_mass();
+        let parts = map_blocks(blocks, |rows| {
+            let k = blocks
+                .blocks()
+                .iter()
+                .position(|b| *b == rows)
+                .expect("a block of these rows");
+            let part = &plan.blocks[k];
+            match uniform_mass {
+                Some(m) => Self::block_sums::<D, ENERGY>(long, nl, part, rows, p, |_| m),
+                None => Self::block_sums::<D, ENERGY>(long, nl, part, rows, p, |j| p.mass[j]),
+            }
+        });
+        let mut sums = Vec::with_capacity(blocks.rows());
+        for part in parts {
+            sums.extend(part);
         }
+        sums
     }
 
+    /// `row_sums` of the block `rows` (one thread).
     #[inline(always)]
-    fn add_row_with<const D: usize, const ENERGY: bool>(
+    fn block_sums<const D: usize, const ENERGY: bool>(
+        long: &Kernel<D>,
+        nl: &NeighborList,
+        part: &BlockSources,
+        rows: std::ops::Range<usize>,
+        p: &Particles<D>,
+        mass_of: impl Fn(usize) -> f64 + Copy,
+    ) -> Vec<(SVector<f64, D>, f64)> {
+        let long2 = long.h * long.h;
+        let (base, len) = (rows.start, rows.len());
+        // The lower sums of the block's rows, and one slot more where the
+        // terms for particles outside the block go (never read): a select
+        // of the slot instead of a branch per pair.
+        let mut lower = LowerSums {
+            base,
+            grad: vec![SVector::<f64, D>::zeros(); len + 1],
+            work: vec![0.0; len + 1],
+        };
+        let mut sums = vec![(SVector::<f64, D>::zeros(), 0.0); len];
+        let mut next_source = 0;
+        for &i in &part.rows {
+            let i = i as usize;
+            let rank_i = nl.canonical[i];
+            // The sources below row i first: their terms come before its own.
+            while next_source < part.sources.len() && nl.canonical[part.sources[next_source] as usize] < rank_i {
+                let g = part.sources[next_source] as usize;
+                let (xg, vg, m_g) = (p.position[g], p.velocity[g], mass_of(g));
+                for &j in part.targets_of(next_source) {
+                    let j = j as usize;
+                    let x_jg = p.position[j] - xg;
+                    let r2 = x_jg.norm_squared();
+                    if r2 >= long2 {
+                        continue;
+                    }
+                    let term = Self::gradient_term(long, m_g, &x_jg, r2.sqrt());
+                    let slot = lower.slot(j);
+                    lower.grad[slot] += term;
+                    if ENERGY {
+                        lower.work[slot] += Self::work_term(&(p.velocity[j] - vg), &term);
+                    }
+                }
+                next_source += 1;
+            }
+            let (short_upper, long_upper) = nl.upper(i);
+            let (mut grad, mut work) = (SVector::<f64, D>::zeros(), 0.0);
+            for list in [short_upper, long_upper] {
+                Self::add_upper::<D, ENERGY>(long, list, p, i, mass_of, &mut lower, &mut grad, &mut work);
+            }
+            let slot = lower.slot(i);
+            sums[slot] = (lower.grad[slot] + grad, lower.work[slot] + work);
+        }
+        debug_assert_eq!(next_source, part.sources.len(), "a source above every row of its block");
+        sums
+    }
+
+    /// The terms of row i's upper neighbours `list` into its sums (in list
+    /// order) and, seen from each neighbour j, into j's lower sum.
+    ///
+    /// Why in blocks of `LANES` pairs: the pair terms of a block are computed
+    /// without a branch (a pair in the skin gets a zero factor), which the
+    /// compiler turns into vector code (the square roots two or four at a
+    /// time) and which spares the branch mispredictions of the pairs in the
+    /// skin (a fifth of the row in 3D). The sums then take the terms one by
+    /// one in list order. A zero term changes no sum: each starts at +0, a
+    /// sum of floats that starts at +0 is never -0, so adding (or
+    /// subtracting) +0 or -0 leaves its bits unchanged.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn add_upper<const D: usize, const ENERGY: bool>(
         long: &Kernel<D>,
         list: &[u32],
         p: &Particles<D>,
         i: usize,
         mass_of: impl Fn(usize) -> f64,
+        lower: &mut LowerSums<D>,
         grad_sum: &mut SVector<f64, D>,
         work_sum: &mut f64,
     ) {
         const LANES: usize = 4;
         let long2 = long.h * long.h;
-        let (xi, vi) = (p.position[i], p.velocity[i]);
+        let (xi, vi, m_i) = (p.position[i], p.velocity[i], mass_of(i));
         let blocks = list.chunks_exact(LANES);
         let rest = blocks.remainder();
         for block in blocks {
@@ -116,15 +198,26 @@ impl Attraction {
             }
             let r = r2.map(f64::sqrt);
             let dwdr_over_r = long.dwdr_over_r_of_block(&r);
-            let mut factor = [0.0f64; LANES];
+            // The pair's factor seen from i (m_j) and from j (m_i).
+            let (mut factor, mut back) = ([0.0f64; LANES], [0.0f64; LANES]);
             for k in 0..LANES {
-                factor[k] = if r2[k] < long2 { mass[k] * dwdr_over_r[k] } else { 0.0 };
+                let inside = r2[k] < long2;
+                factor[k] = if inside { mass[k] * dwdr_over_r[k] } else { 0.0 };
+                back[k] = if inside { m_i * dwdr_over_r[k] } else { 0.0 };
             }
             for k in 0..LANES {
+                let j = block[k] as usize;
                 let term = SVector::<f64, D>::from_fn(|d, _| x_ij[d][k] * factor[k]);
+                let back_term = SVector::<f64, D>::from_fn(|d, _| x_ij[d][k] * back[k]);
                 *grad_sum += term;
+                let slot = lower.slot(j);
+                // j's term is x_ji m_i (...) = -(x_ij m_i (...)), bit for bit.
+                lower.grad[slot] -= back_term;
                 if ENERGY {
-                    *work_sum += Self::work_term(&(vi - p.velocity[block[k] as usize]), &term);
+                    let v_ij = vi - p.velocity[j];
+                    *work_sum += Self::work_term(&v_ij, &term);
+                    // v_ji . (j's term): both factors' signs flip, the products do not.
+                    lower.work[slot] += Self::work_term(&v_ij, &back_term);
                 }
             }
         }
@@ -135,10 +228,16 @@ impl Attraction {
             if r2 >= long2 {
                 continue;
             }
-            let term = Self::gradient_term(long, mass_of(j), &x_ij, r2.sqrt());
+            let r = r2.sqrt();
+            let term = Self::gradient_term(long, mass_of(j), &x_ij, r);
+            let back_term = Self::gradient_term(long, m_i, &x_ij, r);
             *grad_sum += term;
+            let slot = lower.slot(j);
+            lower.grad[slot] -= back_term;
             if ENERGY {
-                *work_sum += Self::work_term(&(vi - p.velocity[j]), &term);
+                let v_ij = vi - p.velocity[j];
+                *work_sum += Self::work_term(&v_ij, &term);
+                lower.work[slot] += Self::work_term(&v_ij, &back_term);
             }
         }
     }
@@ -148,5 +247,27 @@ impl Attraction {
     #[inline]
     pub fn work_term<const D: usize>(v_ij: &SVector<f64, D>, gradient_term: &SVector<f64, D>) -> f64 {
         v_ij.dot(gradient_term)
+    }
+}
+
+/// The lower sums of one block's rows (`Attraction::row_sums`), with one
+/// slot past the rows where terms for particles outside the block go.
+struct LowerSums<const D: usize> {
+    base: usize,
+    grad: Vec<SVector<f64, D>>,
+    work: Vec<f64>,
+}
+
+impl<const D: usize> LowerSums<D> {
+    /// The slot of particle j: its row's, or the spare one past them.
+    #[inline(always)]
+    fn slot(&self, j: usize) -> usize {
+        let rows = self.grad.len() - 1;
+        let offset = j.wrapping_sub(self.base);
+        if offset < rows {
+            offset
+        } else {
+            rows
+        }
     }
 }

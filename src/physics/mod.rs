@@ -23,7 +23,7 @@ pub mod wall;
 
 use self::core::HooverCore;
 use crate::kernel::Kernel;
-use crate::neighbors::{Cutoffs, NeighborList};
+use crate::neighbors::{Cutoffs, NeighborList, PairOncePlan};
 use crate::particles::{Field, Kind, Particles};
 use crate::scene::schema::{CaloricDensityChoice, Scene, WallShape};
 use crate::threads::{map_rows, RowBlocks};
@@ -409,17 +409,36 @@ impl<const D: usize> Physics<D> {
     /// active effect. Wall particles get none (they are fixed).
     ///
     /// The short part of a row is visited once for every effect (pressure,
-    /// viscous stress, beta viscosity, conduction, anti-clumping and the
-    /// attraction); the attraction alone then visits the long part.
+    /// viscous stress, beta viscosity, conduction, anti-clumping); the
+    /// attraction's sums come first, over the whole row, each pair once
+    /// (`Attraction::row_sums` with `plan`, made for `nl` and `blocks`).
     /// `clock` keys the pair noise (unused without it).
-    pub fn force_pass(&self, p: &mut Particles<D>, nl: &NeighborList, blocks: &RowBlocks, clock: NoiseClock) {
+    pub fn force_pass(
+        &self,
+        p: &mut Particles<D>,
+        nl: &NeighborList,
+        blocks: &RowBlocks,
+        plan: &PairOncePlan,
+        clock: NoiseClock,
+    ) {
         assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
+        assert_eq!(plan.blocks.len(), blocks.threads(), "a plan of other row blocks");
         // Two monomorphised rows: isothermal runs skip every du/dt term.
         let uniform_mass = p.uniform_mass();
+        let attraction_sums = match (&self.attraction, &self.long) {
+            (Some(_), Some(long)) if self.energy_mode() => Attraction::row_sums::<D, true>(long, nl, plan, blocks, p),
+            (Some(_), Some(long)) => Attraction::row_sums::<D, false>(long, nl, plan, blocks, p),
+            _ => Vec::new(),
+        };
+        let attraction_sums = &attraction_sums;
         let rows = if self.energy_mode() {
-            map_rows(blocks, |i| self.force_row::<true>(p, nl, i, clock, uniform_mass))
+            map_rows(blocks, |i| {
+                self.force_row::<true>(p, nl, i, clock, uniform_mass, attraction_sums)
+            })
         } else {
-            map_rows(blocks, |i| self.force_row::<false>(p, nl, i, clock, uniform_mass))
+            map_rows(blocks, |i| {
+                self.force_row::<false>(p, nl, i, clock, uniform_mass, attraction_sums)
+            })
         };
         for (i, (acc, du)) in rows.into_iter().enumerate() {
             p.acceleration[i] = acc;
@@ -428,7 +447,8 @@ impl<const D: usize> Physics<D> {
     }
 
     /// Pass 3 for owned particle i: (acceleration, du/dt); zero for a wall
-    /// or excluded particle.
+    /// or excluded particle. `attraction_sums`: every row's attraction sums
+    /// (`Attraction::row_sums`), empty without the attraction.
     fn force_row<const ENERGY: bool>(
         &self,
         p: &Particles<D>,
@@ -436,24 +456,17 @@ impl<const D: usize> Physics<D> {
         i: usize,
         clock: NoiseClock,
         uniform_mass: Option<f64>,
+        attraction_sums: &[(SVector<f64, D>, f64)],
     ) -> (SVector<f64, D>, f64) {
         if p.kind[i] != Kind::Fluid {
             return (SVector::zeros(), 0.0);
         }
         let h = self.short.h;
         let noise = self.pair_noise.map(|n| (n, n.random_scale(clock)));
-        let attraction = match (&self.attraction, &self.long) {
-            (Some(a), Some(long)) => Some((a, long)),
-            _ => None,
-        };
         let xi = p.position[i];
         let vi = p.velocity[i];
         let mut acc = SVector::<f64, D>::zeros();
         let mut du = 0.0;
-        // The attraction's sums: sum m_j grad W(H) and sum m_j v_ij . grad W(H),
-        // scaled by 2a and -a once at the end (attraction.rs).
-        let mut attract = SVector::<f64, D>::zeros();
-        let mut attract_work = 0.0;
         // Core forces are per unit mass of i.
         let inv_mass_i = 1.0 / p.mass[i];
         for_each_within(p, xi, nl.short(i), &self.short, |j, x_ij, r2, r, dwdr_over_r| {
@@ -484,11 +497,10 @@ impl<const D: usize> Physics<D> {
                 acc += noise.pair_force(h, *scale, xi, &x_ij, &v_ij, r) * inv_mass_i;
             }
         });
-        // The attraction over the whole row, short part first (every pair
-        // within H, which all of the short part is unless the skin is wide).
-        if let Some((attr, long)) = attraction {
-            Attraction::add_row::<D, ENERGY>(long, nl.all(i), p, i, uniform_mass, &mut attract, &mut attract_work);
-            let (a_sum, du_sum) = attr.sums(&attract, attract_work);
+        // The attraction's sums, sum m_j grad W(H) and sum m_j v_ij . grad W(H),
+        // scaled by 2a and -a once here (attraction.rs).
+        if let (Some(attr), Some((attract, attract_work))) = (&self.attraction, attraction_sums.get(i)) {
+            let (a_sum, du_sum) = attr.sums(attract, *attract_work);
             acc += a_sum;
             if ENERGY {
                 du += du_sum;

@@ -10,7 +10,7 @@ use crate::domain::exchange::{Decomposition, ExchangeMode};
 use crate::domain::slabs::{imbalance, Slabs, WorkHistogram};
 use crate::domain::Domain;
 use crate::integrate;
-use crate::neighbors::{self, NeighborList};
+use crate::neighbors::{self, NeighborList, PairOncePlan};
 use crate::particles::{Field, Kind, Particles};
 use crate::physics::pair_noise::NoiseClock;
 use crate::physics::Physics;
@@ -135,6 +135,9 @@ pub struct Simulation<'d, const D: usize> {
     pub neighbors: NeighborList,
     /// The rows of `neighbors` in one block per thread (`crate::threads`).
     row_blocks: RowBlocks,
+    /// What the attraction's pair-once sums need of `neighbors` and
+    /// `row_blocks` (`PairOncePlan`).
+    pair_once: PairOncePlan,
     /// Anchor of the global cell grid: the box's lower corner at the start.
     origin: SVector<f64, D>,
     pub limits: Limits<D>,
@@ -223,6 +226,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             domain,
             neighbors: NeighborList::default(),
             row_blocks: RowBlocks::single(0),
+            pair_once: PairOncePlan::default(),
             origin: bounds.min,
             limits,
             time_control,
@@ -492,6 +496,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             let nl = &self.neighbors;
             self.row_blocks =
                 RowBlocks::balanced(self.layout.threads, self.particles.n_owned, |i| nl.row_len(i) as u64);
+            self.pair_once = PairOncePlan::new(nl, &self.row_blocks);
             // Refilled, not allocated anew: like the list, a fresh copy per
             // rebuild (24 MB for a 1M-particle 3D rank) only adds page faults.
             self.built_at.clear();
@@ -517,8 +522,13 @@ impl<'d, const D: usize> Simulation<'d, D> {
             step: state_step,
             dt: self.dt,
         };
-        self.physics
-            .force_pass(&mut self.particles, &self.neighbors, &self.row_blocks, noise_clock);
+        self.physics.force_pass(
+            &mut self.particles,
+            &self.neighbors,
+            &self.row_blocks,
+            &self.pair_once,
+            noise_clock,
+        );
         let t6 = Instant::now();
         let secs = |a: Instant, b: Instant| (b - a).as_secs_f64();
         self.timers.communication += secs(clock, t0) + secs(t2, t3) + secs(t4, t5);

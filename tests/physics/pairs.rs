@@ -116,81 +116,115 @@ fn pair_terms_antisymmetric_bit_for_bit() {
     pair_antisymmetry::<3>(12);
 }
 
-/// `Attraction::add_row`, the block loop the force pass runs, against the
-/// pair-by-pair sum it replaced (`gradient_term`, `work_term`, pairs at
-/// r >= H skipped): the same bits, for rows of every length mod the block
-/// size, with pairs in the skin, both kernel shapes and both modes.
-fn attraction_row_matches_the_pair_loop<const D: usize>(seed: u64) {
+/// The attraction's sums of one row by the contract, pair by pair and in
+/// one thread (the scalar path `Attraction::row_sums` must equal): the
+/// terms of the neighbours below i in the canonical order, in that order,
+/// plus those above it, short part then long part in list order; pairs at
+/// r >= H left out.
+fn attraction_sums_by_the_contract<const D: usize>(
+    long: &Kernel<D>,
+    nl: &dropmpi::neighbors::NeighborList,
+    p: &dropmpi::particles::Particles<D>,
+    i: usize,
+) -> (SVector<f64, D>, f64) {
+    let term = |j: usize| {
+        let x_ij = p.position[i] - p.position[j];
+        let r2 = x_ij.norm_squared();
+        (r2 < long.h * long.h).then(|| {
+            let g = Attraction::gradient_term(long, p.mass[j], &x_ij, r2.sqrt());
+            (g, Attraction::work_term(&(p.velocity[i] - p.velocity[j]), &g))
+        })
+    };
+    let sum = |entries: &[u32]| {
+        let (mut grad, mut work) = (SVector::<f64, D>::zeros(), 0.0);
+        for &j in entries {
+            if let Some((g, w)) = term(j as usize) {
+                grad += g;
+                work += w;
+            }
+        }
+        (grad, work)
+    };
+    let (short_lower, long_lower) = nl.lower(i);
+    let mut lower: Vec<u32> = short_lower.iter().chain(long_lower).copied().collect();
+    lower.sort_by_key(|&j| nl.canonical[j as usize]);
+    let (short_upper, long_upper) = nl.upper(i);
+    let upper: Vec<u32> = short_upper.iter().chain(long_upper).copied().collect();
+    let (grad_lower, work_lower) = sum(&lower);
+    let (grad_upper, work_upper) = sum(&upper);
+    (grad_lower + grad_upper, work_lower + work_upper)
+}
+
+/// `Attraction::row_sums`, each pair once with the terms handed to the
+/// lower row, against the contract computed row by row: the same bits for
+/// every row, on 1, 2 and 3 threads, with ghosts (no rows, reached only as
+/// neighbours), wall particles, both kernel shapes, both modes, uniform
+/// and random masses.
+fn attraction_sums_match_the_contract<const D: usize>(seed: u64) {
     use dropmpi::kernel::KernelShape;
+    use dropmpi::neighbors::{self, Cutoffs, PairOncePlan};
     use dropmpi::particles::{Kind, Particles};
+    use dropmpi::threads::RowBlocks;
     let mut rng = Lcg::new(seed);
+    let n = if D == 2 { 700 } else { 1500 };
     for shape in [KernelShape::Lucy, KernelShape::Wendland] {
-        let long = Kernel::<D>::new(shape, 5.0);
-        for len in 0..40 {
+        for uniform in [true, false] {
+            let long = Kernel::<D>::new(shape, 5.0);
             let mut p = Particles::<D>::default();
-            let xi = rng.vector::<D>(-3.0, 3.0);
-            p.push(0, Kind::Fluid, 0, 1.0, xi, rng.vector::<D>(-1.0, 1.0), 0.0);
-            for id in 1..=len {
-                // Within H + skin (5.4): about a fifth in the skin in 3D.
-                let x = xi + rng.in_ball::<D>(5.4);
-                p.push(
-                    id,
-                    Kind::Fluid,
-                    0,
-                    rng.range(0.5, 1.5),
-                    x,
-                    rng.vector::<D>(-1.0, 1.0),
-                    0.0,
-                );
+            let extent = if D == 2 { 14.0 } else { 7.0 };
+            for id in 0..n as u64 {
+                let kind = if id % 29 == 0 { Kind::Wall } else { Kind::Fluid };
+                let mass = if uniform { 1.25 } else { rng.range(0.5, 1.5) };
+                let x = rng.vector::<D>(-extent, extent);
+                p.push(id, kind, 0, mass, x, rng.vector::<D>(-1.0, 1.0), 0.0);
             }
-            let list: Vec<u32> = (1..=len as u32).collect();
-            let (mut grad_ref, mut work_ref) = (SVector::<f64, D>::zeros(), 0.0);
-            for &j in &list {
-                let j = j as usize;
-                let x_ij = xi - p.position[j];
-                let r2 = x_ij.norm_squared();
-                if r2 >= long.h * long.h {
-                    continue;
+            // Ghosts: a layer beside the owned box, ids interleaved with the owned ones' cells.
+            for id in 0..(n as u64 / 5) {
+                let mut x = rng.vector::<D>(-extent, extent);
+                x[0] = extent + rng.range(0.0, 5.4);
+                let mass = if uniform { 1.25 } else { rng.range(0.5, 1.5) };
+                p.push_ghost(n as u64 + id, Kind::Fluid, mass, x, rng.vector::<D>(-1.0, 1.0));
+            }
+            assert_eq!(p.uniform_mass().is_some(), uniform);
+            let cutoffs = Cutoffs {
+                short: 2.5,
+                long: Some(5.0),
+                wall: None,
+            }
+            .widened(0.4);
+            let origin = SVector::<f64, D>::repeat(-extent);
+            for threads in [1, 2, 3] {
+                let nl = neighbors::build(&p, &cutoffs, &origin, threads);
+                let blocks = RowBlocks::balanced(threads, p.n_owned, |i| nl.row_len(i) as u64);
+                let plan = PairOncePlan::new(&nl, &blocks);
+                let energy = Attraction::row_sums::<D, true>(&long, &nl, &plan, &blocks, &p);
+                let isothermal = Attraction::row_sums::<D, false>(&long, &nl, &plan, &blocks, &p);
+                let mut pairs = 0;
+                for i in 0..p.n_owned {
+                    if p.kind[i] != Kind::Fluid {
+                        continue;
+                    }
+                    pairs += nl.all(i).len();
+                    let (grad, work) = attraction_sums_by_the_contract(&long, &nl, &p, i);
+                    let what = format!("{shape:?}, uniform mass {uniform}, {threads} thread(s), row {i}");
+                    assert_eq!(bits(&energy[i].0), bits(&grad), "{what}");
+                    assert_eq!(energy[i].1.to_bits(), work.to_bits(), "{what}");
+                    assert_eq!(bits(&isothermal[i].0), bits(&grad), "{what}, isothermal");
+                    assert_eq!(isothermal[i].1, 0.0, "{what}, isothermal");
                 }
-                let g = Attraction::gradient_term(&long, p.mass[j], &x_ij, r2.sqrt());
-                grad_ref += g;
-                work_ref += Attraction::work_term(&(p.velocity[0] - p.velocity[j]), &g);
+                // Rows long enough for the blocks of four and their remainders.
+                assert!(pairs > 40 * p.n_owned, "too few pairs: {pairs}");
+                if threads > 1 {
+                    let sources: usize = plan.blocks.iter().map(|b| b.sources.len()).sum();
+                    assert!(sources > 0, "no pair crosses a block's edge");
+                }
             }
-            let (mut grad, mut work) = (SVector::<f64, D>::zeros(), 0.0);
-            Attraction::add_row::<D, true>(&long, &list, &p, 0, None, &mut grad, &mut work);
-            assert_eq!(bits(&grad), bits(&grad_ref), "{shape:?}, row of {len}");
-            assert_eq!(work.to_bits(), work_ref.to_bits(), "{shape:?}, row of {len}");
-            let (mut grad_iso, mut untouched) = (SVector::<f64, D>::zeros(), 0.0);
-            Attraction::add_row::<D, false>(&long, &list, &p, 0, None, &mut grad_iso, &mut untouched);
-            assert_eq!(bits(&grad_iso), bits(&grad_ref), "{shape:?}, row of {len}, isothermal");
-            assert_eq!(untouched, 0.0);
-            // Equal masses: the number instead of the loads, the same bits.
-            let mut q = p.clone();
-            q.mass.iter_mut().for_each(|m| *m = 1.25);
-            assert_eq!(q.uniform_mass(), Some(1.25));
-            if len > 0 {
-                assert_eq!(p.uniform_mass(), None, "random masses");
-            }
-            let (mut g_loaded, mut w_loaded) = (SVector::<f64, D>::zeros(), 0.0);
-            Attraction::add_row::<D, true>(&long, &list, &q, 0, None, &mut g_loaded, &mut w_loaded);
-            let (mut g_uniform, mut w_uniform) = (SVector::<f64, D>::zeros(), 0.0);
-            Attraction::add_row::<D, true>(&long, &list, &q, 0, Some(1.25), &mut g_uniform, &mut w_uniform);
-            assert_eq!(
-                bits(&g_uniform),
-                bits(&g_loaded),
-                "{shape:?}, row of {len}, uniform mass"
-            );
-            assert_eq!(
-                w_uniform.to_bits(),
-                w_loaded.to_bits(),
-                "{shape:?}, row of {len}, uniform mass"
-            );
         }
     }
 }
 
 #[test]
-fn attraction_row_is_the_pair_loop_bit_for_bit() {
-    attraction_row_matches_the_pair_loop::<2>(11);
-    attraction_row_matches_the_pair_loop::<3>(12);
+fn attraction_sums_are_the_contract_bit_for_bit() {
+    attraction_sums_match_the_contract::<2>(11);
+    attraction_sums_match_the_contract::<3>(12);
 }
