@@ -103,7 +103,6 @@ impl Attraction {
         p: &Particles<D>,
         mass_of: impl Fn(usize) -> f64 + Copy,
     ) -> Vec<(SVector<f64, D>, f64)> {
-        let long2 = long.h * long.h;
         let (base, len) = (rows.start, rows.len());
         // The lower sums of the block's rows, and one slot more where the
         // terms for particles outside the block go (never read): a select
@@ -121,21 +120,7 @@ impl Attraction {
             // The sources below row i first: their terms come before its own.
             while next_source < part.sources.len() && nl.canonical[part.sources[next_source] as usize] < rank_i {
                 let g = part.sources[next_source] as usize;
-                let (xg, vg, m_g) = (p.position[g], p.velocity[g], mass_of(g));
-                for &j in part.targets_of(next_source) {
-                    let j = j as usize;
-                    let x_jg = p.position[j] - xg;
-                    let r2 = x_jg.norm_squared();
-                    if r2 >= long2 {
-                        continue;
-                    }
-                    let term = Self::gradient_term(long, m_g, &x_jg, r2.sqrt());
-                    let slot = lower.slot(j);
-                    lower.grad[slot] += term;
-                    if ENERGY {
-                        lower.work[slot] += Self::work_term(&(p.velocity[j] - vg), &term);
-                    }
-                }
+                Self::add_source::<D, ENERGY>(long, part.targets_of(next_source), p, g, mass_of, &mut lower);
                 next_source += 1;
             }
             let (short_upper, long_upper) = nl.upper(i);
@@ -146,8 +131,74 @@ impl Attraction {
             let slot = lower.slot(i);
             sums[slot] = (lower.grad[slot] + grad, lower.work[slot] + work);
         }
-        debug_assert_eq!(next_source, part.sources.len(), "a source above every row of its block");
+        debug_assert_eq!(next_source, part.sources.len(), "a source below a row of its block");
         sums
+    }
+
+    /// The terms of source g (a particle outside the block) into the lower
+    /// sums of the block's rows `targets` above it: each row's own term,
+    /// x_jg m_g dW/dr / r. In blocks of `LANES` as `add_upper`, for the
+    /// same reasons. Threads cut the rows in the canonical order, so every
+    /// pair across the cut is a source pair of the upper block: with a
+    /// scalar loop here, the upper of two blocks of the 3D ball took 15 %
+    /// longer than the lower (docs/performance.md).
+    #[inline(always)]
+    fn add_source<const D: usize, const ENERGY: bool>(
+        long: &Kernel<D>,
+        targets: &[u32],
+        p: &Particles<D>,
+        g: usize,
+        mass_of: impl Fn(usize) -> f64,
+        lower: &mut LowerSums<D>,
+    ) {
+        let long2 = long.h * long.h;
+        let (xg, vg, m_g) = (p.position[g], p.velocity[g], mass_of(g));
+        let blocks = targets.chunks_exact(LANES);
+        let rest = blocks.remainder();
+        for block in blocks {
+            let mut x_jg = [[0.0f64; LANES]; D];
+            for (k, &j) in block.iter().enumerate() {
+                let xj = &p.position[j as usize];
+                for d in 0..D {
+                    x_jg[d][k] = xj[d] - xg[d];
+                }
+            }
+            let mut r2 = [0.0f64; LANES];
+            for axis in &x_jg {
+                for k in 0..LANES {
+                    r2[k] += axis[k] * axis[k];
+                }
+            }
+            let r = r2.map(f64::sqrt);
+            let dwdr_over_r = long.dwdr_over_r_of_block(&r);
+            let mut factor = [0.0f64; LANES];
+            for k in 0..LANES {
+                factor[k] = if r2[k] < long2 { m_g * dwdr_over_r[k] } else { 0.0 };
+            }
+            for k in 0..LANES {
+                let j = block[k] as usize;
+                let term = SVector::<f64, D>::from_fn(|d, _| x_jg[d][k] * factor[k]);
+                let slot = lower.slot(j);
+                lower.grad[slot] += term;
+                if ENERGY {
+                    lower.work[slot] += Self::work_term(&(p.velocity[j] - vg), &term);
+                }
+            }
+        }
+        for &j in rest {
+            let j = j as usize;
+            let x_jg = p.position[j] - xg;
+            let r2 = x_jg.norm_squared();
+            if r2 >= long2 {
+                continue;
+            }
+            let term = Self::gradient_term(long, m_g, &x_jg, r2.sqrt());
+            let slot = lower.slot(j);
+            lower.grad[slot] += term;
+            if ENERGY {
+                lower.work[slot] += Self::work_term(&(p.velocity[j] - vg), &term);
+            }
+        }
     }
 
     /// The terms of row i's upper neighbours `list` into its sums (in list
@@ -173,7 +224,6 @@ impl Attraction {
         grad_sum: &mut SVector<f64, D>,
         work_sum: &mut f64,
     ) {
-        const LANES: usize = 4;
         let long2 = long.h * long.h;
         let (xi, vi, m_i) = (p.position[i], p.velocity[i], mass_of(i));
         let blocks = list.chunks_exact(LANES);
@@ -249,6 +299,9 @@ impl Attraction {
         v_ij.dot(gradient_term)
     }
 }
+
+/// Pairs per block of the block loops (`add_upper`, `add_source`).
+const LANES: usize = 4;
 
 /// The lower sums of one block's rows (`Attraction::row_sums`), with one
 /// slot past the rows where terms for particles outside the block go.
