@@ -411,7 +411,8 @@ impl<const D: usize> Physics<D> {
     /// The short part of a row is visited once for every effect (pressure,
     /// viscous stress, beta viscosity, conduction, anti-clumping); the
     /// attraction's sums come first, over the whole row, each pair once
-    /// (`Attraction::row_sums` with `plan`, made for `nl` and `blocks`).
+    /// (`Attraction::row_sums` with `plan`, made for `nl` and `blocks`; not
+    /// read without the attraction).
     /// `clock` keys the pair noise (unused without it).
     pub fn force_pass(
         &self,
@@ -422,9 +423,11 @@ impl<const D: usize> Physics<D> {
         clock: NoiseClock,
     ) {
         assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
-        assert_eq!(plan.blocks.len(), blocks.threads(), "a plan of other row blocks");
         // Two monomorphised rows: isothermal runs skip every du/dt term.
         let uniform_mass = p.uniform_mass();
+        if self.attraction.is_some() {
+            assert_eq!(plan.blocks.len(), blocks.threads(), "a plan of other row blocks");
+        }
         let attraction_sums = match (&self.attraction, &self.long) {
             (Some(_), Some(long)) if self.energy_mode() => Attraction::row_sums::<D, true>(long, nl, plan, blocks, p),
             (Some(_), Some(long)) => Attraction::row_sums::<D, false>(long, nl, plan, blocks, p),

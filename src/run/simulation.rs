@@ -496,7 +496,12 @@ impl<'d, const D: usize> Simulation<'d, D> {
             let nl = &self.neighbors;
             self.row_blocks =
                 RowBlocks::balanced(self.layout.threads, self.particles.n_owned, |i| nl.row_len(i) as u64);
-            self.pair_once = PairOncePlan::new(nl, &self.row_blocks);
+            // Only the attraction takes pairs once: without it no plan is made.
+            self.pair_once = if self.physics.attraction.is_some() {
+                PairOncePlan::new(nl, &self.row_blocks)
+            } else {
+                PairOncePlan::default()
+            };
             // Refilled, not allocated anew: like the list, a fresh copy per
             // rebuild (24 MB for a 1M-particle 3D rank) only adds page faults.
             self.built_at.clear();
