@@ -186,7 +186,7 @@ for line in open(logs):
 # The log's part names (src/run/progress.rs; parts with no time are left
 # out of the line). A renamed part must stop the bench, not read as 0 %.
 KNOWN = {"communication", "neighbour search", "pass 1 (densities)", "pass 2 (heat flux)", "pass 3 (forces)",
-         "output (snapshots, diagnostics, checkpoints)", "integration and the rest"}
+         "of pass 3, the attraction", "output (snapshots, diagnostics, checkpoints)", "integration and the rest"}
 REQUIRED = {"pass 1 (densities)", "pass 3 (forces)", "integration and the rest"}
 for key, recs in runs.items():
     for rec in recs:

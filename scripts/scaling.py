@@ -148,6 +148,10 @@ def parse_log(path):
     for key, name in PARTS.items():
         s = re.search(name + r" ([\d.]+)%", line)
         share[key] = float(s.group(1)) / 100 if s else 0.0
+    attraction = re.search(r"of pass 3, the attraction ([\d.]+)%", line)
+    terms = re.search(r"attraction: ([\d.e+-]+) pair terms per step", text)
+    if not (attraction and terms):
+        sys.exit(f"{path}: no attraction timer or pair terms in the log; has src/run/progress.rs changed?")
     m = re.search(r"rebuilt (\d+) times in \d+ steps; load imbalance \(max/mean busy time over ranks\) ([\d.]+)",
                   text)
     ranks = int(re.search(r"dimension 3, (\d+) rank", text).group(1))
@@ -163,6 +167,7 @@ def parse_log(path):
         "step_s": wall / steps, "busy_s": busy / steps, "search_s": search / steps,
         "passes_s": (busy - search) / steps, "comm_s": wall * share["communication"] / steps,
         "rest_s": wall * share["rest"] / steps, "entries_per_step": entries,
+        "attraction_s": wall * float(attraction.group(1)) / 100 / steps, "terms_per_step": float(terms.group(1)),
         "rebuilds_per_step": int(m.group(1)) / steps, "busy_imbalance": float(m.group(2)),
         "idle_before": float(idle.group(1)) if idle else None,
     }
@@ -179,10 +184,18 @@ def costs(cost_dir, seconds):
     measured = {c: min(runs, key=lambda r: r["step_s"]) | {
         "repeats": len(runs), "step_s_all": sorted(r["step_s"] for r in runs)} for c, runs in logs.items()}
     one, two_threads = measured["1x1"], measured["1x2"]
-    # The model's work: 1 per particle (fluid or wall) plus the list entries.
-    seconds_per_work = one["busy_s"] / (one["entries_per_step"] + one["n"])
-    # Amdahl: busy(2 threads) = busy(1) (f + (1 - f) / 2).
-    serial_fraction = min(1.0, max(0.0, 2 * two_threads["busy_s"] / one["busy_s"] - 1))
+    # The model's work: 1 per particle (fluid or wall) plus the list entries,
+    # for every part of the busy time but the attraction, which is priced
+    # per pair term (each pair once inside a thread block).
+    seconds_per_term = one["attraction_s"] / one["terms_per_step"]
+    seconds_per_work = (one["busy_s"] - one["attraction_s"]) / (one["entries_per_step"] + one["n"])
+
+    def one_thread_busy(r):
+        return seconds_per_work * (r["entries_per_step"] + r["n"]) + seconds_per_term * r["terms_per_step"]
+
+    # Amdahl: busy(2 threads) = busy of its work on one thread x (f + (1 - f) / 2),
+    # with the terms 2 threads compute (the pairs across their blocks twice).
+    serial_fraction = min(1.0, max(0.0, 2 * two_threads["busy_s"] / one_thread_busy(two_threads) - 1))
     pings = [json.load(open(os.path.join(cost_dir, n))) for n in sorted(os.listdir(cost_dir))
              if n.startswith("ping-")]
     sizes = [row["bytes"] for row in pings[0]["exchange"]]
@@ -195,6 +208,7 @@ def costs(cost_dir, seconds):
     slope = sum((b - mean_b) * (seconds_at[b] - mean_t) for b in big) / sum((b - mean_b) ** 2 for b in big)
     doc = {
         "seconds_per_work": seconds_per_work,
+        "seconds_per_attraction_term": seconds_per_term,
         "busy_serial_fraction": serial_fraction,
         "seconds_per_particle": one["rest_s"] / one["n"],
         "latency": seconds_at[sizes[0]],
@@ -337,6 +351,27 @@ def report(root, doc_path, fig_path, seconds, reuse):
           f" {int(r['work_estimated']):.4e} ({float(r['work_estimated']) / float(r['work_exact']) - 1:+.1%}) |"
           f" {float(r['imbalance_exact']):.3f} | {float(r['imbalance_estimated']):.3f} |")
     w("")
+    w("A pair of particles on different ranks is computed on both (each holds the other as a ghost), a pair on"
+      " one rank once, and a pair across two thread blocks of a rank by both blocks (`PairOncePlan`). The model"
+      " needs the pairs across faces for the attraction's terms: for every ghost copy, its entries times the"
+      " share of its neighbours inside the receiving rank's box, the neighbours taken as spread uniformly in the"
+      " ball of the list radius (`decompose::BallShares`); for T threads, the rank's blocks taken as slabs across"
+      " z balanced by work, each row's entries times the share of its neighbours above its block"
+      " (`decompose::block_cross_share`). Against exact counts of the same particles (pairs across ranks, each"
+      " counted once per side; the blocks' extra terms for 2 blocks of the busiest slab, over its terms on one"
+      " thread):")
+    w("")
+    w("| m | ranks | slabs: pairs across ranks, exact | estimated | grid: exact | estimated |"
+      " 2 blocks: extra terms, exact | estimated |")
+    w("|---|---|---|---|---|---|---|---|")
+    for r in check:
+        def vs(a, b):
+            a, b = float(r[a]), float(r[b])
+            return f"{a:.4e} | {b:.4e} ({b / a - 1:+.1%})" if a > 0 else f"{a:.0f} | {b:.0f}"
+        w(f"| {r['factor']} | {r['ranks']} | {vs('ghost_pairs_exact', 'ghost_pairs_estimated')} |"
+          f" {vs('grid_ghost_pairs_exact', 'grid_ghost_pairs_estimated')} |"
+          f" {float(r['block_cross_exact']):.2%} | {float(r['block_cross_estimated']):.2%} |")
+    w("")
     w("The scaled drops (the fluid particle counts are m^3 times the run's, so near, not at, 1M, 10M and 100M):")
     w("")
     w("| m | fluid particles | wall particles | work per fluid particle | work counted in |")
@@ -355,7 +390,7 @@ def report(root, doc_path, fig_path, seconds, reuse):
       " a particle goes as a ghost to every rank whose box, widened by the halo width, holds it. The impact's"
       " film is thin in y, so the third axis is not cut.")
     w("- **Threads**: `RowBlocks::balanced` splits the busiest rank's rows into T blocks; their imbalance enters"
-      " the compute time.")
+      " the compute time, and the attraction's pairs across the blocks (computed by both) its terms.")
     w("")
     w(f"Per ghost and step the solver sends {summary['values_per_ghost']:.2f} values of 8 bytes (positions and"
       f" velocities, 6; the {summary['declared'][0]} values pass 1 declares; the ghost record of a rebuild step"
@@ -379,11 +414,15 @@ def report(root, doc_path, fig_path, seconds, reuse):
     w("")
     w("| cost | value | from |")
     w("|---|---|---|")
-    w(f"| busy time per unit of work | {c['seconds_per_work'] * 1e9:.2f} ns | 1 rank x 1 thread: search and passes"
-      f" over the list entries visited ({m['1x1']['entries_per_step'] / m['1x1']['fluid']:.0f} per fluid particle)"
-      " |")
-    w(f"| busy time threads do not share, f | {c['busy_serial_fraction']:.3f} | 1 x 2 against 1 x 1:"
-      f" {m['1x2']['busy_s'] * 1e3:.0f} against {m['1x1']['busy_s'] * 1e3:.0f} ms per step |")
+    w(f"| busy time but the attraction, per unit of work | {c['seconds_per_work'] * 1e9:.2f} ns | 1 rank x 1 thread:"
+      " search, densities and the short part of the forces over the list entries visited"
+      f" ({m['1x1']['entries_per_step'] / m['1x1']['fluid']:.0f} per fluid particle) |")
+    w(f"| the attraction, per pair term | {c['seconds_per_attraction_term'] * 1e9:.2f} ns | 1 x 1: its timer over"
+      f" the pair terms the solver counted ({m['1x1']['terms_per_step'] / m['1x1']['fluid']:.0f} per fluid"
+      f" particle; {m['1x1']['attraction_s'] / m['1x1']['busy_s']:.0%} of the busy time) |")
+    w(f"| busy time threads do not share, f | {c['busy_serial_fraction']:.3f} | 1 x 2 against its work on one"
+      f" thread: {m['1x2']['busy_s'] * 1e3:.0f} against {m['1x1']['busy_s'] * 1e3:.0f} ms per step on 1 x 1, the"
+      f" 1 x 2 run computing {m['1x2']['terms_per_step'] / m['1x1']['terms_per_step'] - 1:+.1%} pair terms |")
     w(f"| rest of a step per particle (not threaded) | {c['seconds_per_particle'] * 1e9:.1f} ns | 1 x 1:"
       " integration, state checks, per owned particle |")
     w(f"| latency per message | {c['latency'] * 1e6:.2f} us | a two-rank exchange of one value |")
@@ -403,8 +442,10 @@ def report(root, doc_path, fig_path, seconds, reuse):
       " it. Threads beyond 2 are not measured here (2 cores): the model extends f by Amdahl's law, and the memory"
       " bandwidth a many-core node shares among its threads is not in it.")
     w("")
-    w("The model (`src/scaling/cost.rs`): compute(r) = c_work work(r) (f + (1 - f) lambda_T / T) + c_rest"
-      " owned(r); comm(r) = exchanges x latency x partners(r) + c_byte x bytes(r); step = max compute + max comm"
+    w("The model (`src/scaling/cost.rs`): compute(r) = (c_work work(r) + c_pair terms(r) (1 + x_T)) (f + (1 - f)"
+      " lambda_T / T) + c_rest owned(r), with terms(r) the attraction's pair terms (each pair of the rank's own"
+      " particles once, each pair with a ghost once: a pair across a face is computed on both sides) and x_T the"
+      " share of terms the pairs across T thread blocks add; comm(r) = exchanges x latency x partners(r) + c_byte x bytes(r); step = max compute + max comm"
       " + collectives x latency x log2 P (the code overlaps no communication with computing, and every exchange"
       " waits for the slowest rank). Efficiency = the same particles' time on one core over (cores x step).")
     w("")
@@ -415,8 +456,8 @@ def report(root, doc_path, fig_path, seconds, reuse):
     w("Against the measured cost runs (the model fed with the cost run's last snapshot, exact work):")
     w("")
     w("| ranks x threads | measured ms/step | predicted ms/step | measured communication ms/step |"
-      " predicted ms/step |")
-    w("|---|---|---|---|---|")
+      " predicted ms/step | pair terms per step, counted | predicted |")
+    w("|---|---|---|---|---|---|---|")
     for config in ["1x1", "1x2", "2x1"]:
         ranks, threads = map(int, config.split("x"))
         p = [r for r in run_rows if r["decomposition"] == "slabs" and int(r["ranks"]) == ranks
@@ -424,8 +465,12 @@ def report(root, doc_path, fig_path, seconds, reuse):
         if not p:
             continue
         p = p[0]
+        # One rank: its terms with the blocks' extra; more: every rank's (the log's sum).
+        terms = (float(p["terms_busiest"]) * (1 + float(p["block_cross"])) if ranks == 1
+                 else float(p["terms_total"]))
         w(f"| {ranks} x {threads} | {m[config]['step_s'] * 1e3:.0f} | {float(p['step']) * 1e3:.0f} |"
-          f" {m[config]['comm_s'] * 1e3:.1f} | {float(p['communication']) * 1e3:.1f} |")
+          f" {m[config]['comm_s'] * 1e3:.1f} | {float(p['communication']) * 1e3:.1f} |"
+          f" {m[config]['terms_per_step']:.4e} | {terms:.4e} ({terms / m[config]['terms_per_step'] - 1:+.1%}) |")
     w("")
     w("The measured communication includes waiting for the other rank (its busy time was"
       f" {m['2x1']['busy_imbalance']:.3f} of the mean) and the packing of the fields; the rest of the step includes"
@@ -597,7 +642,7 @@ def source_costs(costs_path, out_path):
     """The fields of `scaling::cost::Costs` from COSTS.json, and when and at which commit, for
     `dropmpi check --cores` (src/scaling/advice.rs compiles the file in)."""
     costs = json.load(open(costs_path))
-    keep = ["seconds_per_work", "busy_serial_fraction", "seconds_per_particle", "latency", "seconds_per_byte",
+    keep = ["seconds_per_work", "seconds_per_attraction_term", "busy_serial_fraction", "seconds_per_particle", "latency", "seconds_per_byte",
             "reduction_latency", "rebuilds_per_step"]
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     doc = {k: costs[k] for k in keep} | {

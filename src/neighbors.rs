@@ -447,6 +447,27 @@ impl PairOncePlan {
         });
         Self { blocks: parts }
     }
+
+    /// The pair terms one attraction pass computes with this plan: every
+    /// row's upper entries and every source's targets. A pair inside a
+    /// block counts once, a pair across a block's edge or with a ghost once
+    /// on each side (what the scaling model prices, docs/scaling.md).
+    pub fn pair_terms(&self, nl: &NeighborList) -> u64 {
+        self.blocks
+            .iter()
+            .map(|b| {
+                let upper: usize = b
+                    .rows
+                    .iter()
+                    .map(|&i| {
+                        let (short, long) = nl.upper(i as usize);
+                        short.len() + long.len()
+                    })
+                    .sum();
+                (upper + b.targets.len()) as u64
+            })
+            .sum()
+    }
 }
 
 /// The squared search radii of a build.

@@ -12,7 +12,10 @@ use dropmpi::analysis::frame::Frame;
 use dropmpi::domain::Domain;
 use dropmpi::physics::Physics;
 use dropmpi::scaling::cost::{predict, Costs, Traffic};
-use dropmpi::scaling::decompose::{balanced_slabs, loads, thread_imbalance, Loads, Partition, SlabGrid};
+use dropmpi::scaling::counts::PointCells;
+use dropmpi::scaling::decompose::{
+    balanced_slabs, block_cross_share, loads, thread_imbalance, Loads, Partition, SlabGrid,
+};
 use dropmpi::scaling::lattice::{Parents, Scaling};
 use dropmpi::scaling::{children_work, Counting, ListRadii, ScaledCloud};
 use std::io::Write;
@@ -201,7 +204,7 @@ fn model(raw: &[String]) -> Result<(), String> {
         costs.threads_losing(0.05),
     ];
     let mut out = std::io::stdout().lock();
-    let header = "decomposition,factor,n_fluid,n_wall,ranks,px,pz,threads,cores,owned_max,owned_mean,work_max,work_mean,work_total,imbalance,thread_imbalance,ghosts_max,ghost_ratio_max,ghost_ratio_mean,ghost_bytes_max,partners_max,partners_mean,compute,communication,step,serial,efficiency,efficiency_bytes_x10,efficiency_bytes_x100,efficiency_latency_x10,efficiency_threads_loss5";
+    let header = "decomposition,factor,n_fluid,n_wall,ranks,px,pz,threads,cores,owned_max,owned_mean,work_max,work_mean,work_total,imbalance,thread_imbalance,ghosts_max,ghost_ratio_max,ghost_ratio_mean,ghost_bytes_max,partners_max,partners_mean,terms_total,terms_busiest,ghost_pairs_total,block_cross,compute,communication,step,serial,efficiency,efficiency_bytes_x10,efficiency_bytes_x100,efficiency_latency_x10,efficiency_threads_loss5";
     writeln!(out, "{header}").map_err(|e| e.to_string())?;
     let mut summaries = Vec::new();
     for &m in &factors {
@@ -260,15 +263,26 @@ fn model(raw: &[String]) -> Result<(), String> {
                 let partners_mean = l.ranks.iter().map(|r| f64::from(r.partners_in)).sum::<f64>() / n;
                 let work_max = s.max(|r| r.work);
                 let work_sum = s.sum(|r| r.work);
+                let terms_total: f64 = l.ranks.iter().map(|r| r.attraction_terms()).sum();
+                let ghost_pairs_total = s.sum(|r| r.ghost_pairs);
                 for &threads in &thread_counts {
                     let lambda = thread_imbalance(&l.busiest_rows, threads);
+                    let busiest_terms = l.ranks[l.busiest].attraction_terms();
+                    let cross = block_cross_share(
+                        &l.busiest_points,
+                        &l.busiest_rows,
+                        &partition.region(l.busiest),
+                        threads,
+                        run.halo_width,
+                        busiest_terms,
+                    );
                     let p: Vec<_> = variants
                         .iter()
-                        .map(|c| predict(c, &traffic, &l.ranks, threads, lambda))
+                        .map(|c| predict(c, &traffic, &l.ranks, threads, lambda, cross))
                         .collect();
                     writeln!(
                         out,
-                        "{name},{m},{n_fluid},{n_wall},{ranks},{},{},{threads},{},{},{:.1},{work_max},{:.1},{work_sum},{:.5},{lambda:.5},{ghosts_max},{ghost_ratio_max:.5},{:.5},{ghost_bytes_max:.0},{partners_max},{partners_mean:.3},{:.6e},{:.6e},{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5}",
+                        "{name},{m},{n_fluid},{n_wall},{ranks},{},{},{threads},{},{},{:.1},{work_max},{:.1},{work_sum},{:.5},{lambda:.5},{ghosts_max},{ghost_ratio_max:.5},{:.5},{ghost_bytes_max:.0},{partners_max},{partners_mean:.3},{terms_total:.0},{busiest_terms:.0},{ghost_pairs_total},{cross:.5},{:.6e},{:.6e},{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5}",
                         shape[0],
                         shape[1],
                         ranks * threads,
@@ -331,7 +345,7 @@ fn work_check(raw: &[String]) -> Result<(), String> {
     let mut out = std::io::stdout().lock();
     writeln!(
         out,
-        "factor,n_fluid,ranks,work_exact,work_estimated,imbalance_exact,imbalance_estimated"
+        "factor,n_fluid,ranks,work_exact,work_estimated,imbalance_exact,imbalance_estimated,ghost_pairs_exact,ghost_pairs_estimated,grid_ghost_pairs_exact,grid_ghost_pairs_estimated,block_cross_exact,block_cross_estimated"
     )
     .map_err(|e| e.to_string())?;
     for &m in &factors {
@@ -339,6 +353,25 @@ fn work_check(raw: &[String]) -> Result<(), String> {
         let exact = children_work(&run.parents, &scaling, run.radii, Counting::Exact);
         let estimated = children_work(&run.parents, &scaling, run.radii, Counting::Estimated(4));
         let total = |w: &[u16]| w.iter().map(|&v| u64::from(v)).sum::<u64>();
+        let mut fluid = Vec::with_capacity(scaling.fluid_count(&run.parents));
+        scaling.for_each_fluid(&run.parents, |p| fluid.push(p));
+        let cells = PointCells::new(fluid.clone(), run.radii.fluid);
+        // Pairs whose two fluid particles `owner` puts apart (each pair
+        // once per side: what the ghosts add to the ranks' attraction terms).
+        let pairs_apart = |owner: &dyn Fn(&[f64; 3]) -> usize| -> u64 {
+            fluid
+                .iter()
+                .map(|p| {
+                    let mine = owner(p);
+                    cells.count_within_where(*p, |q| owner(q) != mine) as u64
+                })
+                .sum()
+        };
+        let exact_cloud = ScaledCloud {
+            parents: &run.parents,
+            scaling,
+            work: &exact,
+        };
         for &ranks in &rank_counts {
             let imbalance = |w: &[u16]| {
                 let cloud = ScaledCloud {
@@ -352,14 +385,51 @@ fn work_check(raw: &[String]) -> Result<(), String> {
                 let work: Vec<u64> = l.ranks.iter().map(|r| r.work).collect();
                 dropmpi::domain::slabs::imbalance(&work)
             };
+            // The attraction's pairs across ranks, from the exact work: the
+            // model's estimate (`BallShares`) against the count.
+            let slabs = balanced_slabs(&exact_cloud, 0, ranks, run.halo_width);
+            let l = loads(&exact_cloud, &slabs, run.halo_width);
+            let slab_estimate: u64 = l.ranks.iter().map(|r| r.ghost_pairs).sum();
+            let slab_exact = pairs_apart(&|q: &[f64; 3]| slabs.owner(q[0]));
+            let shape = grid_shape(ranks);
+            let grid = SlabGrid::balanced(&exact_cloud, [0, 2], shape, run.halo_width);
+            let grid_estimate: u64 = loads(&exact_cloud, &grid, run.halo_width)
+                .ranks
+                .iter()
+                .map(|r| r.ghost_pairs)
+                .sum();
+            let grid_exact = pairs_apart(&|q: &[f64; 3]| grid.owner(*q));
+            // Two thread blocks on the busiest slab (z slabs, as
+            // `block_cross_share` takes them): the extra terms over the
+            // rank's terms on one thread.
+            let busiest = &l.ranks[l.busiest];
+            let terms = busiest.attraction_terms();
+            let region = slabs.region(l.busiest);
+            let estimate = block_cross_share(&l.busiest_points, &l.busiest_rows, &region, 2, run.halo_width, terms);
+            let cloud: Vec<([f64; 3], u64)> = l
+                .busiest_points
+                .iter()
+                .copied()
+                .zip(l.busiest_rows.iter().copied())
+                .collect();
+            let blocks = balanced_slabs(&cloud, 2, 2, run.halo_width);
+            let mine = |q: &[f64; 3]| slabs.owner(q[0]) == l.busiest;
+            // Pairs of the rank's particles in different blocks, once.
+            // (Wall particles, work 1, have no attraction entries.)
+            let across: u64 = cloud
+                .iter()
+                .filter(|(p, w)| *w > 1 && blocks.owner(p[2]) == 0)
+                .map(|(p, _)| cells.count_within_where(*p, |q| mine(q) && blocks.owner(q[2]) == 1) as u64)
+                .sum();
             writeln!(
                 out,
-                "{m},{},{ranks},{},{},{:.5},{:.5}",
+                "{m},{},{ranks},{},{},{:.5},{:.5},{slab_exact},{slab_estimate},{grid_exact},{grid_estimate},{:.5},{estimate:.5}",
                 scaling.fluid_count(&run.parents),
                 total(&exact),
                 total(&estimated),
                 imbalance(&exact),
-                imbalance(&estimated)
+                imbalance(&estimated),
+                across as f64 / terms.max(1.0),
             )
             .map_err(|e| e.to_string())?;
         }

@@ -405,35 +405,53 @@ impl<const D: usize> Physics<D> {
         }
     }
 
+    /// The attraction's sums of every row (pass 3's first part), each pair
+    /// once (`Attraction::row_sums` with `plan`, made for `nl` and `blocks`);
+    /// empty without the attraction. Apart from `force_pass` so that a run
+    /// can time it: the scaling model prices its pairs apart from the
+    /// entries the other passes visit (docs/scaling.md).
+    pub fn attraction_sums(
+        &self,
+        p: &Particles<D>,
+        nl: &NeighborList,
+        blocks: &RowBlocks,
+        plan: &PairOncePlan,
+    ) -> Vec<(SVector<f64, D>, f64)> {
+        match (&self.attraction, &self.long) {
+            (Some(_), Some(long)) => {
+                assert_eq!(plan.blocks.len(), blocks.threads(), "a plan of other row blocks");
+                if self.energy_mode() {
+                    Attraction::row_sums::<D, true>(long, nl, plan, blocks, p)
+                } else {
+                    Attraction::row_sums::<D, false>(long, nl, plan, blocks, p)
+                }
+            }
+            _ => Vec::new(),
+        }
+    }
+
     /// Pass 3: accelerations and du/dt of owned fluid particles from every
     /// active effect. Wall particles get none (they are fixed).
     ///
     /// The short part of a row is visited once for every effect (pressure,
     /// viscous stress, beta viscosity, conduction, anti-clumping); the
-    /// attraction's sums come first, over the whole row, each pair once
-    /// (`Attraction::row_sums` with `plan`, made for `nl` and `blocks`; not
-    /// read without the attraction).
+    /// attraction's sums come from `Physics::attraction_sums`, computed
+    /// before over the whole row (empty without the attraction).
     /// `clock` keys the pair noise (unused without it).
     pub fn force_pass(
         &self,
         p: &mut Particles<D>,
         nl: &NeighborList,
         blocks: &RowBlocks,
-        plan: &PairOncePlan,
+        attraction_sums: &[(SVector<f64, D>, f64)],
         clock: NoiseClock,
     ) {
         assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
         // Two monomorphised rows: isothermal runs skip every du/dt term.
         let uniform_mass = p.uniform_mass();
         if self.attraction.is_some() {
-            assert_eq!(plan.blocks.len(), blocks.threads(), "a plan of other row blocks");
+            assert_eq!(attraction_sums.len(), p.n_owned, "attraction sums of another list");
         }
-        let attraction_sums = match (&self.attraction, &self.long) {
-            (Some(_), Some(long)) if self.energy_mode() => Attraction::row_sums::<D, true>(long, nl, plan, blocks, p),
-            (Some(_), Some(long)) => Attraction::row_sums::<D, false>(long, nl, plan, blocks, p),
-            _ => Vec::new(),
-        };
-        let attraction_sums = &attraction_sums;
         let rows = if self.energy_mode() {
             map_rows(blocks, |i| {
                 self.force_row::<true>(p, nl, i, clock, uniform_mass, attraction_sums)

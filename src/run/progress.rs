@@ -16,6 +16,8 @@ pub struct PassTimers {
     pub density_pass: f64,
     pub heat_flux_pass: f64,
     pub force_pass: f64,
+    /// The attraction's sums: a part of `force_pass`.
+    pub attraction: f64,
     /// Snapshots, diagnostics rows and checkpoints.
     pub output: f64,
 }
@@ -37,10 +39,20 @@ impl PassTimers {
             ("output (snapshots, diagnostics, checkpoints)", self.output),
         ];
         let rest = total - parts.iter().map(|p| p.1).sum::<f64>();
+        let share = |t: f64| 100.0 * t / total.max(1e-12);
         let mut text: Vec<String> = parts
             .iter()
             .filter(|p| p.1 > 0.0)
-            .map(|(name, t)| format!("{name} {:.1}%", 100.0 * t / total.max(1e-12)))
+            .map(|&(name, t)| match name {
+                // A part of pass 3, not a part of its own: the shares of the
+                // line without it still add up to 100 %.
+                "pass 3 (forces)" if self.attraction > 0.0 => format!(
+                    "{name} {:.1}%; of pass 3, the attraction {:.1}%",
+                    share(t),
+                    share(self.attraction)
+                ),
+                _ => format!("{name} {:.1}%", share(t)),
+            })
             .collect();
         text.push(format!(
             "integration and the rest {:.1}%",
@@ -69,6 +81,7 @@ impl Progress {
     pub fn start<const D: usize>(sim: &mut Simulation<D>, n_fluid: u64, units: Option<UnitMap>) -> Self {
         sim.timers = PassTimers::default();
         sim.rebuilds = 0;
+        sim.attraction_terms = 0;
         Self {
             started: Instant::now(),
             last_line: Instant::now(),
@@ -110,6 +123,7 @@ impl Progress {
         let wall = self.started.elapsed().as_secs_f64();
         let steps = sim.step - self.start_step;
         let pairs = domain.global_sum_u64(sim.pairs_visited);
+        let attraction_terms = domain.global_sum_u64(sim.attraction_terms);
         // Load imbalance in time: max/mean over ranks of the time spent in the
         // passes and the search (waiting at reductions and exchanges excluded).
         let busy = domain.all_gather_f64(&[sim.timers.busy()]);
@@ -127,6 +141,12 @@ impl Progress {
             pairs as f64 / wall.max(1e-12)
         );
         log::info!("time per part (rank 0): {}", sim.timers.report(wall));
+        if attraction_terms > 0 {
+            log::info!(
+                "attraction: {:.4e} pair terms per step (a pair inside a thread block once, across a block's edge or with a ghost once on each side)",
+                attraction_terms as f64 / steps.max(1) as f64
+            );
+        }
         log::info!(
             "neighbour lists rebuilt {} times in {} steps; load imbalance (max/mean busy time over ranks) {busy_imbalance:.3}",
             sim.rebuilds,

@@ -149,6 +149,10 @@ pub struct Simulation<'d, const D: usize> {
     pub dt: f64,
     /// Neighbour pairs visited, summed over the run (for the performance report).
     pub pairs_visited: u64,
+    /// Attraction pair terms computed (`PairOncePlan::pair_terms` per step).
+    pub attraction_terms: u64,
+    /// The current plan's pair terms per attraction pass.
+    pair_once_terms: u64,
     /// Wall-clock seconds spent in each part of the step, for the end-of-run report.
     pub timers: PassTimers,
     /// Slabs and halo plan of this rank.
@@ -235,6 +239,8 @@ impl<'d, const D: usize> Simulation<'d, D> {
             step: 0,
             dt: time_control.dt,
             pairs_visited: 0,
+            attraction_terms: 0,
+            pair_once_terms: 0,
             timers: PassTimers::default(),
             decomposition: Decomposition::new(slabs, halo_width, layout.exchange),
             layout,
@@ -502,6 +508,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             } else {
                 PairOncePlan::default()
             };
+            self.pair_once_terms = self.pair_once.pair_terms(nl);
             // Refilled, not allocated anew: like the list, a fresh copy per
             // rebuild (24 MB for a 1M-particle 3D rank) only adds page faults.
             self.built_at.clear();
@@ -527,20 +534,26 @@ impl<'d, const D: usize> Simulation<'d, D> {
             step: state_step,
             dt: self.dt,
         };
+        let attraction_sums =
+            self.physics
+                .attraction_sums(&self.particles, &self.neighbors, &self.row_blocks, &self.pair_once);
+        let t5a = Instant::now();
         self.physics.force_pass(
             &mut self.particles,
             &self.neighbors,
             &self.row_blocks,
-            &self.pair_once,
+            &attraction_sums,
             noise_clock,
         );
         let t6 = Instant::now();
+        self.attraction_terms += self.pair_once_terms;
         let secs = |a: Instant, b: Instant| (b - a).as_secs_f64();
         self.timers.communication += secs(clock, t0) + secs(t2, t3) + secs(t4, t5);
         self.timers.neighbours += secs(t0, t1);
         self.timers.density_pass += secs(t1, t2);
         self.timers.heat_flux_pass += secs(t3, t4);
         self.timers.force_pass += secs(t5, t6);
+        self.timers.attraction += secs(t5, t5a);
     }
 
     /// `[shifting]`: move the owned fluid particles by their shifts

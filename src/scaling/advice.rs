@@ -120,13 +120,19 @@ impl Spread {
             .iter()
             .map(|r| {
                 let owned = particles(r.owned);
+                let entries_per_particle = (self.work_per_particle - 1.0).max(0.0);
+                let ghosts_in = particles(r.ghosts_in);
                 RankLoad {
                     owned,
                     work: (owned as f64 * self.work_per_particle).round() as u64,
-                    ghosts_in: particles(r.ghosts_in),
+                    ghosts_in,
                     ghosts_out: particles(r.ghosts_out),
                     partners_in: r.partners_in,
                     partners_out: r.partners_out,
+                    entries: (owned as f64 * entries_per_particle).round() as u64,
+                    // A ghost layer a halo wide, uniform: on average 3/16 of
+                    // a ghost's neighbours are on this side (`decompose::BallShares`).
+                    ghost_pairs: (ghosts_in as f64 * entries_per_particle * 3.0 / 16.0).round() as u64,
                 }
             })
             .collect()
@@ -169,7 +175,9 @@ pub fn layouts(costs: &Costs, traffic: &Traffic, states: &[Spread], halo: f64, c
                 threads,
                 predictions: states
                     .iter()
-                    .map(|s| predict(costs, traffic, &s.loads(ranks, halo), threads, 1.0))
+                    // Threads' blocks even, and no pairs across them: the
+                    // advice knows the fluid along one axis only.
+                    .map(|s| predict(costs, traffic, &s.loads(ranks, halo), threads, 1.0, 0.0))
                     .collect(),
             }
         })

@@ -1,11 +1,18 @@
 //! Time per step from the loads per rank and costs measured on this machine
 //! (scripts/scaling.sh measures them; docs/scaling.md states how):
 //!
-//!   compute(r) = c_work * work(r) * (f + (1 - f) * lambda_T / T) + c_rest * owned(r)
+//!   compute(r) = (c_work * work(r) + c_pair * terms(r) * (1 + x_T))
+//!                * (f + (1 - f) * lambda_T / T) + c_rest * owned(r)
 //!   comm(r)    = exchanges * latency * partners(r) + c_byte * bytes(r)
 //!   step       = max_r compute(r) + max_r comm(r) + collectives * latency_reduce * log2 P
 //!
-//! with f the part of the busy time (search and passes) that threads do not
+//! with work the list entries every pass but the attraction visits (1 per
+//! particle plus its entries), terms the attraction's pair terms (each pair
+//! of a rank's own particles once, each pair with a ghost once:
+//! `RankLoad::attraction_terms`), x_T the share of extra terms when T
+//! threads cut the rank into blocks (a pair across two blocks is computed
+//! by both: `decompose::block_cross_share`),
+//! f the part of the busy time (search and passes) that threads do not
 //! share, measured from 1 against 2 threads and extended to T threads as
 //! Amdahl's law; lambda_T the imbalance of the rank's thread blocks
 //! (`RowBlocks`); c_rest the per-particle time of the unthreaded rest of a
@@ -21,9 +28,14 @@ use serde::{Deserialize, Serialize};
 /// Costs measured on this machine (`scripts/scaling.sh` writes them).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Costs {
-    /// Busy seconds (neighbour search and passes) per unit of work (one
-    /// list entry, or the 1 of a particle), on one thread.
+    /// Busy seconds (neighbour search and passes) but the attraction's per
+    /// unit of work (one list entry, or the 1 of a particle), on one thread.
     pub seconds_per_work: f64,
+    /// The attraction's seconds per pair term (`PairOncePlan::pair_terms`),
+    /// on one thread. 0 in costs measured before it was timed apart: their
+    /// `seconds_per_work` holds it.
+    #[serde(default)]
+    pub seconds_per_attraction_term: f64,
     /// The part of the busy time that threads do not share.
     pub busy_serial_fraction: f64,
     /// Seconds per owned particle per step of the rest of a step (not threaded).
@@ -127,24 +139,36 @@ pub struct Prediction {
 }
 
 /// The prediction for `loads` on `threads` threads per rank whose blocks
-/// are `thread_imbalance` out of balance (`decompose::thread_imbalance`).
+/// are `thread_imbalance` out of balance (`decompose::thread_imbalance`)
+/// and add `block_cross` of a rank's attraction terms
+/// (`decompose::block_cross_share`; 0 on one thread).
 pub fn predict(
     costs: &Costs,
     traffic: &Traffic,
     loads: &[RankLoad],
     threads: usize,
     thread_imbalance: f64,
+    block_cross: f64,
 ) -> Prediction {
     let f = costs.busy_serial_fraction.clamp(0.0, 1.0);
     let threads = threads.max(1);
     let doublings = (threads as f64).log2();
     let thread_factor = (f + (1.0 - f) * thread_imbalance / threads as f64)
         / (1.0 - costs.thread_loss_per_doubling.clamp(0.0, 0.9)).powf(doublings);
-    let compute_of = |r: &RankLoad, factor: f64| {
-        costs.seconds_per_work * r.work as f64 * factor + costs.seconds_per_particle * r.owned as f64
-    };
-    let compute = loads.iter().map(|r| compute_of(r, thread_factor)).fold(0.0, f64::max);
-    let serial: f64 = loads.iter().map(|r| compute_of(r, 1.0)).sum();
+    let busy_of =
+        |r: &RankLoad, terms: f64| costs.seconds_per_work * r.work as f64 + costs.seconds_per_attraction_term * terms;
+    let compute = loads
+        .iter()
+        .map(|r| {
+            busy_of(r, r.attraction_terms() * (1.0 + block_cross)) * thread_factor
+                + costs.seconds_per_particle * r.owned as f64
+        })
+        .fold(0.0, f64::max);
+    // One core: no ghosts and one block, every pair once.
+    let serial: f64 = loads
+        .iter()
+        .map(|r| busy_of(r, r.entries as f64 / 2.0) + costs.seconds_per_particle * r.owned as f64)
+        .sum();
     let ranks = loads.len();
     // One rank never exchanges (a serial domain returns early).
     let communication = if ranks <= 1 {
@@ -179,6 +203,7 @@ mod tests {
     fn costs() -> Costs {
         Costs {
             seconds_per_work: 1e-8,
+            seconds_per_attraction_term: 0.0,
             busy_serial_fraction: 0.0,
             seconds_per_particle: 1e-7,
             latency: 1e-5,
@@ -197,6 +222,8 @@ mod tests {
             ghosts_out: ghosts,
             partners_in: partners,
             partners_out: partners,
+            entries: 0,
+            ghost_pairs: 0,
         }
     }
 
@@ -222,7 +249,7 @@ mod tests {
         // Rank 0: 1e6 work, 1000 particles, 2000 ghosts from 1 partner;
         // rank 1: 0.5e6 work, 3000 ghosts from 2 partners.
         let loads = [rank(1000, 1_000_000, 2000, 1), rank(1000, 500_000, 3000, 2)];
-        let p = predict(&costs(), &traffic, &loads, 1, 1.0);
+        let p = predict(&costs(), &traffic, &loads, 1, 1.0, 0.0);
         // compute: 1e6 * 1e-8 + 1000 * 1e-7 = 0.0101
         assert!((p.compute - 0.0101).abs() < 1e-15, "{p:?}");
         // comm: rank 1: 2 exchanges * 2 partners * 1e-5 + 3000 * 144 * 1e-9
@@ -232,7 +259,7 @@ mod tests {
         assert!((p.serial - 0.0152).abs() < 1e-15);
         assert!((p.efficiency - 0.0152 / (2.0 * p.step)).abs() < 1e-15);
         // Slower bytes: only the byte term grows.
-        let slow = predict(&costs().bytes_times(10.0), &traffic, &loads, 1, 1.0);
+        let slow = predict(&costs().bytes_times(10.0), &traffic, &loads, 1, 1.0, 0.0);
         assert!((slow.communication - (4e-5 + 4.32e-3 + 2e-5)).abs() < 1e-15);
     }
 
@@ -242,19 +269,46 @@ mod tests {
         let one = [rank(1000, 1_000_000, 0, 0)];
         let mut c = costs();
         // One rank never communicates; 4 perfect threads: 0.01 / 4 + 1e-4.
-        let p = predict(&c, &traffic, &one, 4, 1.0);
+        let p = predict(&c, &traffic, &one, 4, 1.0, 0.0);
         assert_eq!(p.communication, 0.0);
         assert!((p.compute - (0.0025 + 1e-4)).abs() < 1e-15);
         assert!((p.efficiency - 0.0101 / (4.0 * 0.0026)).abs() < 1e-12);
         // A tenth not shared and blocks 10 % out of balance:
         // 0.01 * (0.1 + 0.9 * 1.1 / 4) + 1e-4.
         c.busy_serial_fraction = 0.1;
-        let p = predict(&c, &traffic, &one, 4, 1.1);
+        let p = predict(&c, &traffic, &one, 4, 1.1, 0.0);
         assert!((p.compute - (0.01 * (0.1 + 0.2475) + 1e-4)).abs() < 1e-15);
         // Losing 10 % per doubling: 4 threads are two doublings, 0.9^2.
-        let p = predict(&c.threads_losing(0.1), &traffic, &one, 4, 1.1);
+        let p = predict(&c.threads_losing(0.1), &traffic, &one, 4, 1.1, 0.0);
         assert!((p.compute - (0.01 * (0.1 + 0.2475) / 0.81 + 1e-4)).abs() < 1e-15);
         // The serial time is one thread's: no loss.
         assert!((p.serial - 0.0101).abs() < 1e-15);
+    }
+
+    #[test]
+    fn attraction_terms_are_priced_once_per_pair_on_a_core_and_twice_across_ranks() {
+        let traffic = Traffic::of_solver(3, [12, 0], 0.0, 0);
+        let mut c = costs();
+        c.seconds_per_work = 0.0;
+        c.seconds_per_particle = 0.0;
+        c.seconds_per_attraction_term = 1e-8;
+        // Two ranks of 1000 entries each, 200 of them to the other's
+        // particles (its ghosts): 400 pairs of its own (800 entries) and
+        // 200 pairs with ghosts, 600 terms per rank.
+        let mut loads = [rank(10, 0, 5, 1), rank(10, 0, 5, 1)];
+        for r in &mut loads {
+            r.entries = 1000;
+            r.ghost_pairs = 200;
+        }
+        assert_eq!(loads[0].attraction_terms(), 600.0);
+        let p = predict(&c, &traffic, &loads, 1, 1.0, 0.0);
+        assert!((p.compute - 600e-8).abs() < 1e-18, "{p:?}");
+        // One core computes the 1000 pairs of both once.
+        assert!((p.serial - 1000e-8).abs() < 1e-18, "{p:?}");
+        // Two threads whose blocks share a tenth more terms: 660 terms on
+        // each thread's half (perfect threads, f = 0).
+        let p = predict(&c, &traffic, &loads, 2, 1.0, 0.1);
+        assert!((p.compute - 330e-8).abs() < 1e-18, "{p:?}");
+        assert!((p.serial - 1000e-8).abs() < 1e-18, "{p:?}");
     }
 }

@@ -43,6 +43,11 @@ impl PointCells {
     /// Points at distance r < radius from `p` (p itself when it is one of
     /// them): the test the neighbour build makes (`r^2 < cutoff^2`).
     pub fn count_within(&self, p: [f64; 3]) -> usize {
+        self.count_within_where(p, |_| true)
+    }
+
+    /// `count_within`, of the points `keep` accepts.
+    pub fn count_within_where(&self, p: [f64; 3], keep: impl Fn(&[f64; 3]) -> bool) -> usize {
         let c = cell_of(p, self.inv_cell);
         let r2 = self.radius * self.radius;
         let mut n = 0;
@@ -54,7 +59,7 @@ impl PointCells {
                     };
                     n += self.points[a..b]
                         .iter()
-                        .filter(|q| (0..3).map(|d| (q[d] - p[d]).powi(2)).sum::<f64>() < r2)
+                        .filter(|q| (0..3).map(|d| (q[d] - p[d]).powi(2)).sum::<f64>() < r2 && keep(q))
                         .count();
                 }
             }

@@ -31,6 +31,82 @@ pub trait Partition {
     /// For every rank, the indices of `points` (owned by `me`) it needs as
     /// ghosts within `width`: `halo_plan` for slabs.
     fn plan(&self, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>>;
+    /// The box `rank` owns: [lo, hi) per axis (infinite where not cut).
+    fn region(&self, rank: usize) -> [[f64; 2]; 3];
+}
+
+/// The share of a particle's neighbours within a radius that lie in a box
+/// cut along x and z (y is never cut: the impact's film is thin in y), for
+/// neighbours spread uniformly in the ball: the ball's volume in the box
+/// over its whole volume, from a table of the ball's volume beyond x > u,
+/// z > v (in radii) and inclusion-exclusion. In a film thinner than the
+/// ball the neighbours lie nearer a disc; the work check of
+/// docs/scaling.md compares the sums with exact counts.
+pub struct BallShares {
+    /// beyond[i * (N + 1) + k]: the share with x > u_i and z > v_k,
+    /// u_i = -1 + 2 i / N.
+    beyond: Vec<f64>,
+}
+
+const BALL_TABLE: usize = 256;
+
+impl Default for BallShares {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl BallShares {
+    pub fn new() -> Self {
+        let n = BALL_TABLE;
+        let h = 2.0 / n as f64;
+        // The ball's chord along y over the cell (x, z) of the grid, at its centre.
+        let chord = |i: usize, k: usize| {
+            let (x, z) = (-1.0 + (i as f64 + 0.5) * h, -1.0 + (k as f64 + 0.5) * h);
+            2.0 * (1.0 - x * x - z * z).max(0.0).sqrt()
+        };
+        let side = n + 1;
+        let mut beyond = vec![0.0; side * side];
+        for i in (0..n).rev() {
+            for k in (0..n).rev() {
+                beyond[i * side + k] = chord(i, k) + beyond[(i + 1) * side + k] + beyond[i * side + k + 1]
+                    - beyond[(i + 1) * side + k + 1];
+            }
+        }
+        let total = beyond[0];
+        for b in &mut beyond {
+            *b /= total;
+        }
+        Self { beyond }
+    }
+
+    /// The share with x > u and z > v (radii from the particle), bilinear in the table.
+    fn beyond(&self, u: f64, v: f64) -> f64 {
+        let n = BALL_TABLE;
+        let at = |t: f64| {
+            let f = ((t.clamp(-1.0, 1.0) + 1.0) / 2.0 * n as f64).min(n as f64 - 1e-9);
+            (f.floor() as usize, f - f.floor())
+        };
+        let ((i, a), (k, b)) = (at(u), at(v));
+        let side = n + 1;
+        let t = |i: usize, k: usize| self.beyond[i * side + k];
+        (1.0 - a) * ((1.0 - b) * t(i, k) + b * t(i, k + 1)) + a * ((1.0 - b) * t(i + 1, k) + b * t(i + 1, k + 1))
+    }
+
+    /// The share of the neighbours within `radius` of `p` in `region`.
+    pub fn in_region(&self, p: [f64; 3], radius: f64, region: &[[f64; 2]; 3]) -> f64 {
+        let [x, _, z] = region;
+        let (u0, u1) = ((x[0] - p[0]) / radius, (x[1] - p[0]) / radius);
+        let (v0, v1) = ((z[0] - p[2]) / radius, (z[1] - p[2]) / radius);
+        (self.beyond(u0, v0) - self.beyond(u1, v0) - self.beyond(u0, v1) + self.beyond(u1, v1)).max(0.0)
+    }
+}
+
+/// The box of slab r of `slabs`.
+fn slab_region(slabs: &Slabs, r: usize) -> [[f64; 2]; 3] {
+    let mut region = [[f64::NEG_INFINITY, f64::INFINITY]; 3];
+    region[slabs.axis] = [slabs.faces[r], slabs.faces[r + 1]];
+    region
 }
 
 impl Partition for Slabs {
@@ -45,6 +121,10 @@ impl Partition for Slabs {
     fn plan(&self, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
         let coordinates: Vec<f64> = points.iter().map(|p| p[self.axis]).collect();
         halo_plan(self, me, width, &coordinates)
+    }
+
+    fn region(&self, rank: usize) -> [[f64; 2]; 3] {
+        slab_region(self, rank)
     }
 }
 
@@ -118,6 +198,15 @@ impl Partition for SlabGrid {
     fn plan(&self, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
         grid_halo_plan(self, me, width, points)
     }
+
+    fn region(&self, rank: usize) -> [[f64; 2]; 3] {
+        let per = self.per_column();
+        let (c, k) = (rank / per, rank % per);
+        let mut region = slab_region(&self.across, c);
+        let within = &self.within[c];
+        region[within.axis] = [within.faces[k], within.faces[k + 1]];
+        region
+    }
 }
 
 /// `halo_plan` for a slab grid: every owned particle goes to each other
@@ -139,6 +228,21 @@ pub struct RankLoad {
     pub partners_in: u32,
     /// Ranks it sends ghosts to.
     pub partners_out: u32,
+    /// The fluid list entries of its particles (work minus the 1 of each
+    /// particle; the few wall entries of the lowest layers included).
+    pub entries: u64,
+    /// Pairs of its particles with its ghosts: each ghost's entries times
+    /// the share of its neighbours in this rank's box (`BallShares`).
+    pub ghost_pairs: u64,
+}
+
+impl RankLoad {
+    /// The attraction's pair terms on one thread (`PairOncePlan::pair_terms`):
+    /// a pair of its own particles once, a pair with a ghost once:
+    /// (entries - ghost pairs) / 2 + ghost pairs.
+    pub fn attraction_terms(&self) -> f64 {
+        (self.entries as f64 + self.ghost_pairs as f64) / 2.0
+    }
 }
 
 /// The loads of every rank, and the work of the busiest rank's particles
@@ -148,6 +252,8 @@ pub struct Loads {
     pub ranks: Vec<RankLoad>,
     pub busiest: usize,
     pub busiest_rows: Vec<u64>,
+    /// The positions of those rows.
+    pub busiest_points: Vec<[f64; 3]>,
 }
 
 /// Halo plans are made for this many buffered particles at a time: the
@@ -163,32 +269,43 @@ pub fn loads(cloud: &dyn Cloud, partition: &dyn Partition, width: f64) -> Loads 
         let r = &mut ranks[partition.owner(p)];
         r.owned += 1;
         r.work += w;
+        r.entries += w.saturating_sub(1);
     });
     let busiest = (0..n)
         .max_by_key(|&r| (ranks[r].work, std::cmp::Reverse(r)))
         .unwrap_or(0);
     // pairs[from * n + to]: ghosts `from` sends `to` per exchange.
     let mut pairs = vec![0u64; n * n];
-    let mut buckets: Vec<Vec<[f64; 3]>> = vec![Vec::new(); n];
+    let mut ghost_pairs = vec![0.0f64; n];
+    let shares = BallShares::new();
+    let regions: Vec<[[f64; 2]; 3]> = (0..n).map(|r| partition.region(r)).collect();
+    let mut buckets: Vec<(Vec<[f64; 3]>, Vec<u64>)> = vec![(Vec::new(), Vec::new()); n];
     let mut buffered = 0;
-    let mut flush = |buckets: &mut Vec<Vec<[f64; 3]>>| {
-        for (from, bucket) in buckets.iter_mut().enumerate() {
-            if bucket.is_empty() {
+    let mut flush = |buckets: &mut Vec<(Vec<[f64; 3]>, Vec<u64>)>| {
+        for (from, (points, work)) in buckets.iter_mut().enumerate() {
+            if points.is_empty() {
                 continue;
             }
-            for (to, list) in partition.plan(from, width, bucket).iter().enumerate() {
+            for (to, list) in partition.plan(from, width, points).iter().enumerate() {
                 pairs[from * n + to] += list.len() as u64;
+                for &k in list {
+                    let (p, w) = (points[k as usize], work[k as usize]);
+                    ghost_pairs[to] += w.saturating_sub(1) as f64 * shares.in_region(p, width, &regions[to]);
+                }
             }
-            bucket.clear();
+            points.clear();
+            work.clear();
         }
     };
-    let mut busiest_rows = Vec::new();
+    let (mut busiest_rows, mut busiest_points) = (Vec::new(), Vec::new());
     cloud.visit(&mut |p, w| {
         let r = partition.owner(p);
         if r == busiest {
             busiest_rows.push(w);
+            busiest_points.push(p);
         }
-        buckets[r].push(p);
+        buckets[r].0.push(p);
+        buckets[r].1.push(w);
         buffered += 1;
         if buffered == CHUNK {
             flush(&mut buckets);
@@ -196,6 +313,9 @@ pub fn loads(cloud: &dyn Cloud, partition: &dyn Partition, width: f64) -> Loads 
         }
     });
     flush(&mut buckets);
+    for (r, g) in ranks.iter_mut().zip(&ghost_pairs) {
+        r.ghost_pairs = g.round() as u64;
+    }
     for from in 0..n {
         for to in 0..n {
             let g = pairs[from * n + to];
@@ -211,7 +331,44 @@ pub fn loads(cloud: &dyn Cloud, partition: &dyn Partition, width: f64) -> Loads 
         ranks,
         busiest,
         busiest_rows,
+        busiest_points,
     }
+}
+
+/// The attraction's extra pair terms when `threads` blocks share a rank's
+/// `rows` at `points` in its box `region`, over its `terms` on one thread
+/// (`RankLoad::attraction_terms`): a pair across two blocks is computed by
+/// both (`PairOncePlan`). The blocks are taken as slabs across z balanced
+/// by work, the cut the solver makes: its rows are cut in storage order,
+/// which follows the lattice the drop was made on (z slowest, as the
+/// canonical order). Each row's pairs with the blocks above its own are its
+/// entries times the share of its neighbours in the rank's box above its
+/// block's upper face (`BallShares`). docs/scaling.md compares the share
+/// with exact counts and with the terms the solver counted on 1 x 2.
+pub fn block_cross_share(
+    points: &[[f64; 3]],
+    rows: &[u64],
+    region: &[[f64; 2]; 3],
+    threads: usize,
+    width: f64,
+    terms: f64,
+) -> f64 {
+    if threads <= 1 || points.is_empty() || terms <= 0.0 {
+        return 0.0;
+    }
+    let cloud: Vec<([f64; 3], u64)> = points.iter().copied().zip(rows.iter().copied()).collect();
+    let blocks = balanced_slabs(&cloud, 2, threads, width);
+    let shares = BallShares::new();
+    let mut cross = 0.0;
+    for (p, w) in &cloud {
+        let k = blocks.owner(p[2]);
+        if k + 1 < threads && *w > 1 {
+            let mut above = *region;
+            above[2][0] = above[2][0].max(blocks.faces[k + 1]);
+            cross += (w - 1) as f64 * shares.in_region(*p, width, &above);
+        }
+    }
+    cross / terms
 }
 
 /// The busiest thread's work over the mean when `RowBlocks::balanced`
@@ -261,6 +418,10 @@ mod tests {
             ghosts_out: 2,
             partners_in: 1,
             partners_out: 1,
+            // Unit work is the particle's own 1: no list entries, so no
+            // pairs with ghosts either.
+            entries: 0,
+            ghost_pairs: 0,
         };
         assert_eq!(l.ranks, vec![expected.clone(), expected]);
         // The work breaks the tie for the busiest rank: the lowest.

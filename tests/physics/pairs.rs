@@ -218,6 +218,28 @@ fn attraction_sums_match_the_contract<const D: usize>(seed: u64) {
                     let sources: usize = plan.blocks.iter().map(|b| b.sources.len()).sum();
                     assert!(sources > 0, "no pair crosses a block's edge");
                 }
+                // The terms a pass computes (what the scaling model prices):
+                // a pair inside a block once, any other entry of a row once.
+                let block_of = |i: usize| blocks.blocks().iter().position(|b| b.contains(&i));
+                let (mut terms, mut entries, mut to_ghosts) = (0u64, 0u64, 0u64);
+                for i in 0..p.n_owned {
+                    for &j in nl.all(i) {
+                        let j = j as usize;
+                        let inside = j < p.n_owned && block_of(j) == block_of(i);
+                        if !inside || nl.canonical[j] > nl.canonical[i] {
+                            terms += 1;
+                        }
+                        entries += 1;
+                        to_ghosts += u64::from(j >= p.n_owned);
+                    }
+                }
+                assert_eq!(plan.pair_terms(&nl), terms, "{shape:?}, {threads} thread(s)");
+                // One block: each owned pair once, each pair with a ghost once
+                // (the model's E/2 + X_G/2, docs/scaling.md).
+                if threads == 1 {
+                    assert!(to_ghosts > 0);
+                    assert_eq!(2 * terms, entries + to_ghosts, "{shape:?}: one thread");
+                }
             }
         }
     }
