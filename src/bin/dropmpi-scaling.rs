@@ -398,7 +398,7 @@ fn work_check(raw: &[String]) -> Result<(), String> {
                 .iter()
                 .map(|r| r.ghost_pairs)
                 .sum();
-            let grid_exact = pairs_apart(&|q: &[f64; 3]| grid.owner(*q));
+            let grid_exact = pairs_apart(&|q: &[f64; 3]| grid.owner(q));
             // Two thread blocks on the busiest slab (z slabs, as
             // `block_cross_share` takes them): the extra terms over the
             // rank's terms on one thread.

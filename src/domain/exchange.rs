@@ -1,9 +1,9 @@
-//! Migration and halo exchange over slabs.
+//! Migration and halo exchange over slabs (on one axis or two, `grid.rs`).
 //!
 //! Records are flat `f64` runs (ids and small integers travel as exact bit
 //! patterns), so one message per partner moves a whole exchange. The
-//! partners are the ranks whose widened slabs overlap this rank's
-//! (`Slabs::partners`): a halo exchange or a migration between rebuilds
+//! partners are the ranks whose widened boxes overlap this rank's
+//! (`SlabGrid::partners`): a halo exchange or a migration between rebuilds
 //! talks only to them, point to point (`ExchangeMode::Partners`, the
 //! default). A migration after the faces moved may need any rank: it then
 //! takes the all-to-all-v over every rank, which `ExchangeMode::AllToAll`
@@ -16,6 +16,7 @@
 //! exchange of the step (positions, then the fields each pass declares) sends the same
 //! particles in the same order, so the receiver knows where each value goes.
 
+use super::grid::SlabGrid;
 use super::slabs::Slabs;
 use super::Domain;
 use crate::particles::{Field, Kind, Particles};
@@ -47,11 +48,11 @@ impl ExchangeMode {
 /// The slabs and the current halo plan of this rank.
 #[derive(Clone, Debug)]
 pub struct Decomposition {
-    pub slabs: Slabs,
+    pub grid: SlabGrid,
     /// Ghost width: the largest cutoff plus the neighbour-list skin.
     pub halo_width: f64,
     pub mode: ExchangeMode,
-    /// The halo partners of the plan (`Slabs::partners`), ascending.
+    /// The halo partners of the plan (`SlabGrid::partners`), ascending.
     partners: Vec<usize>,
     /// Migrations that went to the partners only, and those that took the
     /// all-to-all (a rank beyond the partners, or `AllToAll`).
@@ -136,7 +137,7 @@ pub fn halo_plan(slabs: &Slabs, me: usize, width: f64, coordinates: &[f64]) -> V
 
 /// The halo plan of rank `me` for any decomposition of `ranks` ranks:
 /// particle i goes to every rank of `ranks_within(point i)` but `me`, in
-/// index order (the slabs here; the model's slab grid, `scaling::decompose`).
+/// index order (the solver's `SlabGrid`, and the model's decompositions).
 pub fn plan_by<P, I: IntoIterator<Item = usize>>(
     ranks: usize,
     me: usize,
@@ -155,10 +156,10 @@ pub fn plan_by<P, I: IntoIterator<Item = usize>>(
 }
 
 impl Decomposition {
-    pub fn new(slabs: Slabs, halo_width: f64, mode: ExchangeMode) -> Self {
-        let ranks = slabs.ranks();
+    pub fn new(grid: SlabGrid, halo_width: f64, mode: ExchangeMode) -> Self {
+        let ranks = grid.ranks();
         Self {
-            slabs,
+            grid,
             halo_width,
             mode,
             partners: Vec::new(),
@@ -209,11 +210,10 @@ impl Decomposition {
             return;
         }
         let me = domain.rank as usize;
-        let axis = self.slabs.axis;
-        let mut out = vec![Vec::new(); self.slabs.ranks()];
+        let mut out = vec![Vec::new(); self.grid.ranks()];
         let keep: Vec<bool> = (0..p.n_owned)
             .map(|i| {
-                let owner = self.slabs.owner(p.position[i][axis]);
+                let owner = self.grid.owner(p.position[i].as_slice());
                 if owner != me {
                     pack_owned(p, i, &mut out[owner]);
                 }
@@ -224,7 +224,7 @@ impl Decomposition {
         // Between rebuilds particles move less than the halo width, to a
         // partner; after the faces moved they may need any rank. One flag
         // over all ranks keeps every rank on the same path.
-        let partners = self.slabs.partners(me, self.halo_width);
+        let partners = self.grid.partners(me, self.halo_width);
         let beyond = (0..out.len()).any(|r| !out[r].is_empty() && !partners.contains(&r));
         let arrived = if self.mode == ExchangeMode::Partners && !domain.any(beyond) {
             self.migrations_to_partners += 1;
@@ -240,21 +240,23 @@ impl Decomposition {
     }
 
     /// Make the halo plan and receive the ghosts: every owned particle goes
-    /// to each rank whose slab, widened by the halo width, contains it.
+    /// to each rank whose box, widened by the halo width, contains it.
     /// Every rank must call this.
     pub fn build_halo<const D: usize>(&mut self, domain: &Domain, p: &mut Particles<D>) {
         p.drop_ghosts();
-        let ranks = self.slabs.ranks();
+        let ranks = self.grid.ranks();
         self.send = vec![Vec::new(); ranks];
         self.recv_counts = vec![0; ranks];
         if domain.size == 1 {
             p.fit_derived();
             return;
         }
-        let axis = self.slabs.axis;
-        let coordinates: Vec<f64> = p.position[..p.n_owned].iter().map(|x| x[axis]).collect();
-        self.send = halo_plan(&self.slabs, domain.rank as usize, self.halo_width, &coordinates);
-        self.partners = self.slabs.partners(domain.rank as usize, self.halo_width);
+        let me = domain.rank as usize;
+        let grid = &self.grid;
+        self.send = plan_by(ranks, me, &p.position[..p.n_owned], |x| {
+            grid.ranks_within(x.as_slice(), self.halo_width)
+        });
+        self.partners = grid.partners(me, self.halo_width);
         let out: Vec<Vec<f64>> = self
             .send
             .iter()

@@ -2,12 +2,14 @@
 //! rank holds which particles), global reductions, and the communicator that
 //! parallel HDF5 uses. The physics never sees it.
 //!
-//! The decomposition is a set of slabs along one axis (`slabs.rs`); owned
-//! particles migrate to the rank of their slab and ghosts within the halo
-//! width come from every rank whose slab is that close (`exchange.rs`).
-//! A serial domain (no communicator) is one slab and never exchanges.
+//! The decomposition is a set of slabs along one axis (`slabs.rs`), or
+//! columns of slabs on two axes (`grid.rs`); owned particles migrate to the
+//! rank of their box and ghosts within the halo width come from every rank
+//! whose box is that close (`exchange.rs`). A serial domain (no
+//! communicator) is one box and never exchanges.
 
 pub mod exchange;
+pub mod grid;
 pub mod slabs;
 
 use crate::exact_sum::ExactSum;

@@ -7,7 +7,8 @@
 use super::progress::PassTimers;
 use super::schedule::Requests;
 use crate::domain::exchange::{Decomposition, ExchangeMode};
-use crate::domain::slabs::{imbalance, Slabs, WorkHistogram};
+use crate::domain::grid::{balanced_grid, grid_shape, SlabGrid};
+use crate::domain::slabs::{imbalance, Slabs};
 use crate::domain::Domain;
 use crate::integrate;
 use crate::neighbors::{self, NeighborList, PairOncePlan};
@@ -87,6 +88,11 @@ impl<const D: usize> Limits<D> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Layout {
     pub axis: usize,
+    /// The axis a column's slabs are cut across (`decomposition.second_axis`).
+    pub second_axis: usize,
+    /// `decomposition.slabs_per_column`: 1 plain slabs, 0 the most nearly
+    /// square grid.
+    pub slabs_per_column: usize,
     pub skin: f64,
     pub rebalance_every: u64,
     /// Threads per rank for the neighbour build and the passes.
@@ -94,11 +100,46 @@ pub struct Layout {
     pub exchange: ExchangeMode,
 }
 
+/// Axis names for the log.
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// Inner faces to three decimals, for the log.
+fn rounded_faces(slabs: &Slabs) -> Vec<f64> {
+    let inner = &slabs.faces[1..slabs.faces.len() - 1];
+    inner.iter().map(|f| (f * 1000.0).round() / 1000.0).collect()
+}
+
 impl Layout {
+    /// [columns, slabs per column] on `ranks` ranks. `run::start` refuses a
+    /// `slabs_per_column` that does not divide the rank count before any
+    /// rank gets here; should one slip through, plain slabs (same bits,
+    /// other speed).
+    pub fn shape(&self, ranks: usize) -> [usize; 2] {
+        grid_shape(ranks, self.slabs_per_column).unwrap_or([ranks.max(1), 1])
+    }
+
+    /// `domain::grid::balanced_grid` with this layout's shape and axes over
+    /// the box `bounds`.
+    fn balanced_grid<const D: usize>(
+        &self,
+        domain: &Domain,
+        bounds: &Bounds<D>,
+        halo_width: f64,
+        points: &[SVector<f64, D>],
+        work: &[u64],
+    ) -> (SlabGrid, Vec<u64>) {
+        let axes = [self.axis, self.second_axis];
+        let span = axes.map(|a| [bounds.min[a], bounds.max[a]]);
+        let shape = self.shape(domain.size as usize);
+        balanced_grid(domain, shape, axes, span, halo_width, points, work)
+    }
+
     pub fn from_scene(scene: &Scene) -> Self {
         let d = &scene.decomposition;
         Self {
             axis: d.split_axis.index(),
+            second_axis: d.second_axis_index(scene.dimension),
+            slabs_per_column: d.slabs_per_column,
             skin: d.skin,
             rebalance_every: d.rebalance_every,
             threads: d.threads,
@@ -110,6 +151,8 @@ impl Layout {
     pub fn plain() -> Self {
         Self {
             axis: 0,
+            second_axis: 1,
+            slabs_per_column: 1,
             skin: 0.0,
             rebalance_every: 0,
             threads: 1,
@@ -205,23 +248,12 @@ impl<'d, const D: usize> Simulation<'d, D> {
         );
         let halo_width = physics.cutoffs().max() + layout.skin;
         let bounds = limits.bounds;
-        // First faces: equal particle counts, from the histogram of every
+        // First faces: equal particle counts, from the histograms of every
         // rank's part summed over the ranks (integer counts: the same faces
         // whichever rank holds which particles). The first migration then
-        // sends every particle to its slab.
-        let mut counts = WorkHistogram::for_faces(bounds.min[layout.axis], bounds.max[layout.axis], halo_width);
-        for x in &particles.position {
-            counts.add(x[layout.axis], 1);
-        }
-        let slabs = if domain.size > 1 {
-            let global = WorkHistogram {
-                work: domain.global_sum_u64_vec(&counts.work),
-                ..counts
-            };
-            global.balanced_slabs(layout.axis, domain.size as usize)
-        } else {
-            Slabs::single(layout.axis)
-        };
+        // sends every particle to its box.
+        let counts = vec![1u64; particles.position.len()];
+        let (grid, _) = layout.balanced_grid(domain, &bounds, halo_width, &particles.position, &counts);
         let fields_after_density = physics.fields_after_density();
         let fields_after_heat_flux = physics.fields_after_heat_flux();
         let mut sim = Self {
@@ -242,7 +274,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             attraction_terms: 0,
             pair_once_terms: 0,
             timers: PassTimers::default(),
-            decomposition: Decomposition::new(slabs, halo_width, layout.exchange),
+            decomposition: Decomposition::new(grid, halo_width, layout.exchange),
             layout,
             fields_after_density,
             fields_after_heat_flux,
@@ -297,24 +329,19 @@ impl<'d, const D: usize> Simulation<'d, D> {
     /// clock, so the faces and the log are reproducible). Collective; the
     /// caller migrates and rebuilds next.
     pub fn rebalance(&mut self) -> (f64, f64) {
-        let axis = self.layout.axis;
-        let bounds = self.limits.bounds;
-        let mut local = WorkHistogram::for_faces(bounds.min[axis], bounds.max[axis], self.decomposition.halo_width);
-        let mut mine = 0u64;
-        for i in 0..self.particles.n_owned {
-            let w = self.particle_work(i);
-            local.add(self.particles.position[i][axis], w);
-            mine += w;
-        }
-        let before = imbalance(&self.domain.all_gather_u64(mine));
-        let global = WorkHistogram {
-            work: self.domain.global_sum_u64_vec(&local.work),
-            ..local
-        };
-        let slabs = global.balanced_slabs(axis, self.domain.size as usize);
-        let after = imbalance(&slabs.work_per_rank(&global));
+        let n = self.particles.n_owned;
+        let work: Vec<u64> = (0..n).map(|i| self.particle_work(i)).collect();
+        let before = imbalance(&self.domain.all_gather_u64(work.iter().sum()));
+        let (grid, predicted) = self.layout.balanced_grid(
+            self.domain,
+            &self.limits.bounds,
+            self.decomposition.halo_width,
+            &self.particles.position[..n],
+            &work,
+        );
+        let after = imbalance(&predicted);
         if self.domain.is_root() {
-            let inner = &slabs.faces[1..slabs.faces.len() - 1];
+            let slabs = &grid.across;
             // Every few hundred steps a line; only the moves that matter at info level.
             let level = if self.step == 0 || before > 1.02 {
                 log::Level::Info
@@ -323,12 +350,22 @@ impl<'d, const D: usize> Simulation<'d, D> {
             };
             log::log!(
                 level,
-                "step {}: rebalance: work imbalance (max/mean neighbour entries per rank) {before:.3} -> {after:.3} (predicted); faces {:?}",
+                "step {}: rebalance: work imbalance (max/mean neighbour entries per rank) {before:.3} -> {after:.3} (predicted); faces {:?}{}",
                 self.step,
-                inner.iter().map(|f| (f * 1000.0).round() / 1000.0).collect::<Vec<_>>()
+                rounded_faces(slabs),
+                if grid.per_column() > 1 {
+                    format!(" across {}, and each column's own across {}", AXES[slabs.axis], AXES[grid.second_axis()])
+                } else {
+                    String::new()
+                }
             );
+            if grid.per_column() > 1 {
+                for (c, w) in grid.within.iter().enumerate() {
+                    log::debug!("step {}: column {c}: faces {:?}", self.step, rounded_faces(w));
+                }
+            }
         }
-        self.decomposition.slabs = slabs;
+        self.decomposition.grid = grid;
         (before, after)
     }
 

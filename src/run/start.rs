@@ -6,6 +6,7 @@
 use super::output::scene_fingerprint;
 use super::simulation::{Layout, Limits, Simulation, TimeControl};
 use super::{health, RunError};
+use crate::domain::grid::grid_shape;
 use crate::domain::Domain;
 use crate::io::checkpoint::{self, Restart};
 use crate::physics::Physics;
@@ -32,6 +33,18 @@ pub fn prepare<'d, const D: usize>(
     restart_from: Option<&Path>,
 ) -> Result<Start<'d, D>, RunError> {
     let scene = &setup.scene;
+    let dec = &scene.decomposition;
+    if grid_shape(domain.size as usize, dec.slabs_per_column).is_none() {
+        // Before anything is read or built: every rank refuses alike.
+        return Err(RunError::Scene(SceneError::new(
+            "decomposition.slabs_per_column",
+            &format!(
+                "{} slabs per column do not divide the {} ranks of this run",
+                dec.slabs_per_column, domain.size
+            ),
+            "a divisor of the rank count, 1 (plain slabs) or 0 (the most nearly square grid)",
+        )));
+    }
     // A restart reads its id block of the checkpoint on every rank; every
     // rank reaches the same verdict, so the message is the same everywhere.
     let restart = match restart_from {
@@ -160,14 +173,14 @@ fn set_initial_internal_energy<const D: usize>(sim: &mut Simulation<D>, temperat
 /// which the first kick uses (the ones just evaluated may differ in the
 /// last bits: formats 1 and 2 rebuild lists the run never had). Each rank
 /// read an id block of the checkpoint and the particles have migrated
-/// since: each block's records go to the rank whose slab holds the position
+/// since: each block's records go to the rank whose box holds the position
 /// the set-up had (which it did not change), in one exchange.
 fn restore_checkpoint_state<const D: usize>(sim: &mut Simulation<D>, r: &Restart<D>) {
     // Each record: id, then the position (when the lists were built from
     // other ones), the acceleration and du/dt.
     let moved = r.list_position.is_some();
     let record = 2 + D + if moved { D } else { 0 };
-    let slabs = &sim.decomposition.slabs;
+    let grid = &sim.decomposition.grid;
     let me = sim.domain.rank as usize;
     let mut out = vec![Vec::new(); sim.domain.size as usize];
     let mut local = Vec::new();
@@ -175,7 +188,7 @@ fn restore_checkpoint_state<const D: usize>(sim: &mut Simulation<D>, r: &Restart
     for k in 0..read.len() {
         // The slab was chosen by the position the simulation was built with.
         let built = r.list_position.as_ref().map_or(&read.position[k], |l| &l[k]);
-        let owner = slabs.owner(built[slabs.axis]);
+        let owner = grid.owner(built.as_slice());
         let rec = if owner == me { &mut local } else { &mut out[owner] };
         rec.push(f64::from_bits(read.id[k]));
         if moved {
@@ -232,10 +245,19 @@ fn log_configuration<const D: usize>(setup: &Setup, physics: &Physics<D>, domain
         physics.active_effects().join(", ")
     );
     let dec = &scene.decomposition;
+    let [columns, per_column] = Layout::from_scene(scene).shape(domain.size as usize);
+    let axis_name = |a: usize| ["x", "y", "z"][a];
+    let boxes = if per_column > 1 {
+        format!(
+            "{columns} x {per_column} grid ({columns} column(s) across {}, each cut into {per_column} slabs across {})",
+            axis_name(dec.split_axis.index()),
+            axis_name(dec.second_axis_index(D))
+        )
+    } else {
+        format!("{columns} slab(s) across {}", axis_name(dec.split_axis.index()))
+    };
     log::info!(
-        "decomposition: {} slab(s) across {:?}, faces rebalanced every {} steps, neighbour-list skin {}, {} thread(s) per rank, exchanges {}",
-        domain.size,
-        dec.split_axis,
+        "decomposition: {boxes}, faces rebalanced every {} steps, neighbour-list skin {}, {} thread(s) per rank, exchanges {}",
         dec.rebalance_every,
         dec.skin,
         dec.threads,

@@ -2,11 +2,12 @@
 //! work, and the ghosts each rank sends and receives, from the solver's own
 //! slab code. Slabs are the solver's (`WorkHistogram::balanced_slabs` and
 //! `halo_plan`, as `Simulation::rebalance` and `Decomposition::build_halo`
-//! use them); the slab grid on two axes is what the solver would need next,
-//! made of the same pieces: slabs across one axis, and inside each slab,
-//! slabs across a second axis balanced by that slab's own work.
+//! use them), and so is the grid of columns on two axes (`domain::grid`):
+//! slabs across one axis, and inside each column, slabs across a second
+//! axis balanced by that column's own work.
 
 use crate::domain::exchange::halo_plan;
+pub use crate::domain::grid::SlabGrid;
 use crate::domain::slabs::{Slabs, WorkHistogram};
 use crate::threads::RowBlocks;
 
@@ -151,48 +152,26 @@ pub fn balanced_slabs(cloud: &dyn Cloud, axis: usize, ranks: usize, halo_width: 
     histogram.balanced_slabs(axis, ranks)
 }
 
-/// Slabs across `across`, each cut into slabs across `within` balanced by
-/// its own work: rank `column * per_column + k` owns slab k of column
-/// `column`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SlabGrid {
-    pub across: Slabs,
-    pub within: Vec<Slabs>,
-}
-
 impl SlabGrid {
+    /// The solver's grid (`domain::grid`) of these particles: columns across
+    /// `axes[0]`, each cut into slabs across `axes[1]` balanced by its own
+    /// work, with the bins of `WorkHistogram::for_faces` over their extent.
     pub fn balanced(cloud: &dyn Cloud, axes: [usize; 2], shape: [usize; 2], halo_width: f64) -> Self {
         let across = balanced_slabs(cloud, axes[0], shape[0], halo_width);
         let (lo, hi) = extent(cloud, axes[1]);
         let mut histograms = vec![WorkHistogram::for_faces(lo, hi, halo_width); shape[0]];
         cloud.visit(&mut |p, w| histograms[across.owner(p[axes[0]])].add(p[axes[1]], w));
-        let within = histograms.iter().map(|h| h.balanced_slabs(axes[1], shape[1])).collect();
-        Self { across, within }
-    }
-
-    fn per_column(&self) -> usize {
-        self.within.first().map_or(1, Slabs::ranks)
-    }
-
-    /// Every rank whose box, widened by `width` on every side, holds `p`.
-    pub fn ranks_within(&self, p: [f64; 3], width: f64) -> impl Iterator<Item = usize> + '_ {
-        let per = self.per_column();
-        self.across.ranks_within(p[self.across.axis], width).flat_map(move |c| {
-            let within = &self.within[c];
-            within.ranks_within(p[within.axis], width).map(move |k| c * per + k)
-        })
+        SlabGrid::balanced_within(across, &histograms, axes[1], shape[1])
     }
 }
 
 impl Partition for SlabGrid {
     fn ranks(&self) -> usize {
-        self.across.ranks() * self.per_column()
+        SlabGrid::ranks(self)
     }
 
     fn owner(&self, p: [f64; 3]) -> usize {
-        let c = self.across.owner(p[self.across.axis]);
-        let within = &self.within[c];
-        c * self.per_column() + within.owner(p[within.axis])
+        SlabGrid::owner(self, &p)
     }
 
     fn plan(&self, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
@@ -200,19 +179,18 @@ impl Partition for SlabGrid {
     }
 
     fn region(&self, rank: usize) -> [[f64; 2]; 3] {
-        let per = self.per_column();
-        let (c, k) = (rank / per, rank % per);
-        let mut region = slab_region(&self.across, c);
-        let within = &self.within[c];
-        region[within.axis] = [within.faces[k], within.faces[k + 1]];
+        let (across, within) = self.extent(rank);
+        let mut region = [[f64::NEG_INFINITY, f64::INFINITY]; 3];
+        region[self.across.axis] = across;
+        region[self.second_axis()] = within;
         region
     }
 }
 
 /// `halo_plan` for a slab grid: every owned particle goes to each other
-/// rank whose box, widened by `width`, holds it.
+/// rank whose box, widened by `width`, holds it (as `Decomposition::build_halo`).
 pub fn grid_halo_plan(grid: &SlabGrid, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
-    crate::domain::exchange::plan_by(grid.ranks(), me, points, |&p| grid.ranks_within(p, width))
+    crate::domain::exchange::plan_by(grid.ranks(), me, points, |p| grid.ranks_within(p, width))
 }
 
 /// One rank's share of a decomposition.
@@ -490,9 +468,9 @@ mod tests {
             assert_eq!(r.ghosts_in, 11);
             assert_eq!(r.partners_in, 3);
         }
-        assert_eq!(grid.owner([0.5, 0.0, 9.5]), 1);
+        assert_eq!(grid.owner(&[0.5, 0.0, 9.5]), 1);
         assert_eq!(
-            grid.ranks_within([4.5, 0.0, 4.5], 1.2).collect::<Vec<_>>(),
+            grid.ranks_within(&[4.5, 0.0, 4.5], 1.2).collect::<Vec<_>>(),
             vec![0, 1, 2, 3]
         );
     }

@@ -267,6 +267,17 @@ pub struct Decomposition {
     /// Slabs are cut across this axis (default "x").
     #[serde(default = "default_split_axis")]
     pub split_axis: Axis,
+    /// Slabs on two axes: the ranks are cut into columns across
+    /// `split_axis`, and each column into this many slabs of its own across
+    /// `second_axis` (default 1: plain slabs, one column per rank; 0: the
+    /// most nearly square grid the rank count allows). It must divide the
+    /// rank count.
+    #[serde(default = "default_slabs_per_column")]
+    pub slabs_per_column: usize,
+    /// The axis a column's slabs are cut across (default: z in 3D, or x
+    /// when the columns are cut across z; the other axis in 2D).
+    #[serde(default)]
+    pub second_axis: Option<Axis>,
     /// Move the slab faces every this many steps to even out the work
     /// (neighbour pairs per rank); 0 never moves them after the start.
     #[serde(default = "default_rebalance_every")]
@@ -304,11 +315,29 @@ pub struct CheckpointSection {
 fn default_split_axis() -> Axis {
     Axis::X
 }
+fn default_slabs_per_column() -> usize {
+    1
+}
+
+impl Decomposition {
+    /// The axis a column's slabs are cut across in a `d`-dimensional scene.
+    pub fn second_axis_index(&self, d: usize) -> usize {
+        let split = self.split_axis.index();
+        match self.second_axis {
+            Some(a) => a.index(),
+            None if d == 2 => 1 - split.min(1),
+            None if split == 2 => 0,
+            None => 2,
+        }
+    }
+}
 
 impl Default for Decomposition {
     fn default() -> Self {
         Self {
             split_axis: default_split_axis(),
+            slabs_per_column: default_slabs_per_column(),
+            second_axis: None,
             rebalance_every: default_rebalance_every(),
             skin: default_skin(),
             threads: default_threads(),

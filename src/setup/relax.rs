@@ -199,12 +199,13 @@ pub fn relaxation_key(scene: &Scene, drop: &Drop, relax: &Relax, rho_liquid: f64
         }
     }
     if let Some(toml::Value::Table(v)) = table.get("decomposition") {
-        // Not the thread count or the exchange mode: a relaxed drop made
-        // with any of them has the same bits (docs/parallel.md), so it
-        // serves them all.
+        // Not the thread count, the exchange mode or the slabs per column: a
+        // relaxed drop made with any of them has the same bits
+        // (docs/parallel.md), so it serves them all.
         let mut layout = v.clone();
-        layout.remove("threads");
-        layout.remove("exchange");
+        for key in ["threads", "exchange", "slabs_per_column", "second_axis"] {
+            layout.remove(key);
+        }
         key.insert("decomposition".into(), layout.into());
     }
     let mut lattice = toml::Table::new();

@@ -151,6 +151,28 @@ fn zero_threads() {
 }
 
 #[test]
+fn slabs_per_column_that_does_not_divide_the_ranks() {
+    let line = expect_bad(
+        "per-column",
+        DROP,
+        "decomposition.slabs_per_column",
+        &["--set", "decomposition.slabs_per_column=3"],
+    );
+    assert!(line.contains("3 slabs per column do not divide the 1 ranks"), "{line}");
+}
+
+#[test]
+fn second_axis_equal_to_the_split_axis() {
+    let line = expect_bad(
+        "second-axis",
+        DROP,
+        "decomposition.second_axis",
+        &["--set", "decomposition.second_axis=\"x\""],
+    );
+    assert!(line.contains("\"x\" is the split_axis of a 2D scene"), "{line}");
+}
+
+#[test]
 fn bad_override() {
     expect_bad("override", DROP, "--set", &["--set", "drop.7.n=[2,2]"]);
 }

@@ -5,6 +5,7 @@
 //! rank has no one to send to.
 
 use dropmpi::domain::exchange::{halo_plan, Decomposition, ExchangeMode};
+use dropmpi::domain::grid::SlabGrid;
 use dropmpi::domain::slabs::Slabs;
 
 #[test]
@@ -82,6 +83,6 @@ fn zero_width_and_one_rank_send_nothing() {
     let one = Slabs::single(0);
     assert_eq!(halo_plan(&one, 0, 5.0, &[-1e9, 0.0, 1e9]), vec![Vec::<u32>::new()]);
     // A fresh decomposition holds no ghosts and sends none.
-    let d = Decomposition::new(s, 5.0, ExchangeMode::Partners);
+    let d = Decomposition::new(SlabGrid::slabs(s, 1), 5.0, ExchangeMode::Partners);
     assert_eq!((d.ghost_count(), d.sent_count(), d.halo_width), (0, 0, 5.0));
 }

@@ -127,6 +127,29 @@ fn restart_continues_bit_for_bit_on_any_rank_count() {
     }
 }
 
+/// A checkpoint of plain slabs (2 ranks) restarts on a grid of slabs on two
+/// axes (4 ranks as 2 columns across x of 2 slabs across y,
+/// `decomposition.slabs_per_column`): each rank reads its id block and the
+/// records go to the owners of the grid's boxes; the end has the bits of 1
+/// rank straight through.
+#[test]
+fn a_slab_checkpoint_restarts_on_a_grid_of_slabs() {
+    let out = scratch("grid").join("n2-grid4");
+    support::copy_dir(first_part(2), &out);
+    let at = checkpoint_step(&out);
+    let ckpt = out.join("checkpoint.h5").display().to_string();
+    let mut cmd = command(
+        4,
+        &scene("coalescence.toml"),
+        &with(COALESCENCE, &["run.steps=300", "decomposition.slabs_per_column=2"]),
+        &out,
+        &["--restart", &ckpt],
+    );
+    let report = support::assert_success(&support::output(cmd.env("RUST_LOG", "info")));
+    assert!(report.contains("2 x 2 grid"), "not on the grid:\n{report}");
+    assert_same_end(straight_300(), &out, at, "2 ranks, restart on a 2 x 2 grid");
+}
+
 /// A run stopped with SIGTERM writes a checkpoint, exits with code 4, and
 /// its restart ends with the bits of the run that was not stopped.
 #[test]

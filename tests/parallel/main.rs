@@ -157,6 +157,82 @@ fn small_3d_impact_is_identical_on_1_to_4_ranks() {
     check_contract("impact3d", "impact3d.toml", SMALL_3D_IMPACT, &[2, 3, 4]);
 }
 
+/// Slabs on two axes (`decomposition.slabs_per_column`, src/domain/grid.rs)
+/// keep the contract: the formation block crossing every box while the
+/// faces move every 10 steps and particles migrate every step, on 4 ranks
+/// as 2 columns across x of 2 slabs across y, and as 1 column of 4 slabs
+/// across y; the small 3D impact on 4 ranks x 2 threads as 2 x 2 (x, then
+/// z). Each run's log must say it ran the grid asked for.
+#[test]
+fn slabs_on_two_axes_keep_the_contract() {
+    let dir = scratch("grid");
+    let cases: [(&str, &str, &[&str], &str, &str); 3] = [
+        (
+            "formation-2x2",
+            "formation.toml",
+            FORMATION,
+            "0",
+            "2 x 2 grid (2 column(s) across x, each cut into 2 slabs across y)",
+        ),
+        (
+            "formation-1x4",
+            "formation.toml",
+            FORMATION,
+            "4",
+            "1 x 4 grid (1 column(s) across x, each cut into 4 slabs across y)",
+        ),
+        (
+            "impact3d-2x2",
+            "impact3d.toml",
+            SMALL_3D_IMPACT,
+            "2",
+            "2 x 2 grid (2 column(s) across x, each cut into 2 slabs across z)",
+        ),
+    ];
+    let impact_serial = dir.join("impact3d-n1");
+    run_expecting(1, &scene("impact3d.toml"), SMALL_3D_IMPACT, &impact_serial, &[], 0);
+    for (name, scene_file, base, per_column, expected) in cases {
+        let out = dir.join(name);
+        let per = format!("decomposition.slabs_per_column={per_column}");
+        let sets: Vec<&str> = base.iter().copied().chain([per.as_str()]).collect();
+        let threads: &[&str] = if name.starts_with("impact") {
+            &["--threads", "2"]
+        } else {
+            &[]
+        };
+        let mut cmd = support::command(4, &scene(scene_file), &sets, &out, threads);
+        let report = support::assert_success(&support::output(cmd.env("RUST_LOG", "info")));
+        assert!(
+            report.contains(expected),
+            "{name}: no \"{expected}\" in the log:\n{report}"
+        );
+        let serial = if name.starts_with("impact") {
+            impact_serial.clone()
+        } else {
+            formation(1).0.clone()
+        };
+        assert_identical(&serial, &out, &format!("{name}: 1 rank vs 4 ranks"));
+    }
+    // A slabs_per_column that does not divide the rank count: one line, no output.
+    let refused = dir.join("refused");
+    let mut cmd = support::command(
+        4,
+        &scene("formation.toml"),
+        &["run.steps=10", "decomposition.slabs_per_column=3"],
+        &refused,
+        &[],
+    );
+    let o = support::output(&mut cmd);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("decomposition.slabs_per_column")
+            && stderr.contains("3 slabs per column do not divide the 4 ranks"),
+        "{stderr}"
+    );
+    assert!(!refused.exists(), "the refused run wrote {}", refused.display());
+}
+
 /// Faces that move often while a fast drop crosses every slab: the results
 /// still do not depend on the rank count, and migration keeps every particle
 /// exactly once (the id column of the last snapshot is 0..N, each once).

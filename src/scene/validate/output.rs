@@ -43,6 +43,8 @@ pub(super) fn checkpoint(checkpoint: &CheckpointSection) -> Result<(), SceneErro
 /// The most threads a rank may start: far above any node's cores, a guard
 /// against a typo, not a tuning limit.
 pub const MAX_THREADS: usize = 1024;
+/// The most slabs per column: a guard against a typo, as `MAX_THREADS`.
+pub const MAX_SLABS_PER_COLUMN: usize = 1 << 20;
 
 pub(super) fn decomposition(dec: &Decomposition, d: usize, h: f64) -> Result<(), SceneError> {
     if dec.split_axis.index() >= d {
@@ -54,6 +56,25 @@ pub(super) fn decomposition(dec: &Decomposition, d: usize, h: f64) -> Result<(),
             } else {
                 "\"x\", \"y\" or \"z\""
             },
+        ));
+    }
+    let second = dec.second_axis_index(d);
+    if second >= d || second == dec.split_axis.index() {
+        return Err(err(
+            "decomposition.second_axis",
+            format!(
+                "\"{}\" is {} of a {d}D scene",
+                format!("{:?}", dec.second_axis.unwrap_or(dec.split_axis)).to_lowercase(),
+                if second >= d { "not an axis" } else { "the split_axis" }
+            ),
+            "an axis of the scene other than decomposition.split_axis",
+        ));
+    }
+    if dec.slabs_per_column > MAX_SLABS_PER_COLUMN {
+        return Err(err(
+            "decomposition.slabs_per_column",
+            format!("{} slabs per column", dec.slabs_per_column),
+            &format!("1 (plain slabs, the default), 0 (the most nearly square grid), or a divisor of the rank count up to {MAX_SLABS_PER_COLUMN}"),
         ));
     }
     if !(dec.skin >= 0.0 && dec.skin <= h) {
