@@ -385,10 +385,11 @@ def report(root, doc_path, fig_path, seconds, reuse):
     w(f"- **Slabs** (the solver's): faces across x from `WorkHistogram::for_faces` (bins of 1/32 of the halo"
       f" width {summary['halo_width']}) and `balanced_slabs`, as `Simulation::rebalance` places them; the ghosts"
       " of every rank from `halo_plan`, the function `Decomposition::build_halo` calls.")
-    w("- **Slab grid on two axes** (not in the solver): Px slabs across x, each cut into Pz slabs across z"
-      " balanced by its own work (the same `balanced_slabs`), Px x Pz = P as near square as powers of two allow;"
-      " a particle goes as a ghost to every rank whose box, widened by the halo width, holds it. The impact's"
-      " film is thin in y, so the third axis is not cut.")
+    w("- **Slab grid on two axes** (the solver's `SlabGrid`, src/domain/grid.rs, which a scene asks for with"
+      " `decomposition.slabs_per_column`): Px columns across x, each cut into Pz slabs across z balanced by its"
+      " own work (the same `balanced_slabs`), Px x Pz = P the most nearly square split, as `slabs_per_column = 0`"
+      " chooses it; a particle goes as a ghost to every rank whose box, widened by the halo width, holds it. The"
+      " impact's film is thin in y, so the third axis is not cut.")
     w("- **Threads**: `RowBlocks::balanced` splits the busiest rank's rows into T blocks; their imbalance enters"
       " the compute time, and the attraction's pairs across the blocks (computed by both) its terms.")
     w("")
@@ -585,7 +586,9 @@ def report(root, doc_path, fig_path, seconds, reuse):
       f" ({'below' if below else 'at or above'} {pct(THRESHOLD)}; {pct(vs['efficiency_bytes_x10'])} with the"
       f" per-byte cost x 10), the slab grid at {pct(vg['efficiency'])} ({vg['px']} x {vg['pz']} x"
       f" {vg['threads']}). "
-      + ("By the issue's rule a second axis is needed for this case." if below else
+      + ("By the issue's rule a second axis is needed for this case, and the solver has it: a scene with"
+         " `decomposition.slabs_per_column = 0` (or the Pz of the table) runs on the grid, bit for bit the same"
+         " results as slabs (docs/parallel.md)." if below else
          "By the issue's rule no new decomposition is needed for this case: the solver's slabs are enough"
          f" ({vs['ranks']} x {vs['threads']}), though not by much, and not on an interconnect much slower per byte"
          " than this machine's shared memory."))

@@ -9,6 +9,7 @@
 //! `ping` times the solver's own exchange (`Domain::exchange`) between two ranks.
 
 use dropmpi::analysis::frame::Frame;
+use dropmpi::domain::grid::grid_shape;
 use dropmpi::domain::Domain;
 use dropmpi::physics::Physics;
 use dropmpi::scaling::cost::{predict, Costs, Traffic};
@@ -150,16 +151,6 @@ fn read_run(dir: &str, snapshot: &str) -> Result<Run, String> {
     })
 }
 
-/// P = Px x Pz with Px the larger power of two nearest sqrt P.
-fn grid_shape(ranks: usize) -> [usize; 2] {
-    let k = ranks.trailing_zeros();
-    if !ranks.is_power_of_two() {
-        return [ranks, 1];
-    }
-    let px = 1usize << k.div_ceil(2);
-    [px, ranks / px]
-}
-
 struct Summary<'a> {
     ranks: &'a [dropmpi::scaling::decompose::RankLoad],
 }
@@ -234,7 +225,8 @@ fn model(raw: &[String]) -> Result<(), String> {
             "work_seconds": work_seconds, "fluid_extent": extent,
         }));
         for &ranks in &rank_counts {
-            let shape = grid_shape(ranks);
+            // The solver's own choice for `decomposition.slabs_per_column = 0`.
+            let shape = grid_shape(ranks, 0).expect("0 fits any rank count");
             let mut decompositions: Vec<(&str, [usize; 2], Box<dyn Partition>)> = Vec::new();
             let slabs = if ranks > 1 {
                 balanced_slabs(&cloud, 0, ranks, run.halo_width)
@@ -391,7 +383,8 @@ fn work_check(raw: &[String]) -> Result<(), String> {
             let l = loads(&exact_cloud, &slabs, run.halo_width);
             let slab_estimate: u64 = l.ranks.iter().map(|r| r.ghost_pairs).sum();
             let slab_exact = pairs_apart(&|q: &[f64; 3]| slabs.owner(q[0]));
-            let shape = grid_shape(ranks);
+            // The solver's own choice for `decomposition.slabs_per_column = 0`.
+            let shape = grid_shape(ranks, 0).expect("0 fits any rank count");
             let grid = SlabGrid::balanced(&exact_cloud, [0, 2], shape, run.halo_width);
             let grid_estimate: u64 = loads(&exact_cloud, &grid, run.halo_width)
                 .ranks
