@@ -52,7 +52,7 @@ impl Slabs {
     }
 
     /// The ranks other than `me` whose slab, widened by `width`, overlaps
-    /// `me`'s widened slab (closed ends: a superset of those that trade
+    /// `me`'s slab (closed ends: a superset of those that trade
     /// ghosts within `width`, or particles that moved less than `width`).
     /// Symmetric: r is `me`'s partner exactly when `me` is r's, so both sides
     /// of every message expect it. Ascending.
