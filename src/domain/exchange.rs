@@ -2,8 +2,8 @@
 //!
 //! Records are flat `f64` runs (ids and small integers travel as exact bit
 //! patterns), so one message per partner moves a whole exchange. The
-//! partners are the ranks whose widened boxes overlap this rank's
-//! (`SlabGrid::partners`): a halo exchange or a migration between rebuilds
+//! partners are the ranks whose boxes, widened by the halo width, overlap
+//! this rank's box (`SlabGrid::partners`): a halo exchange or a migration between rebuilds
 //! talks only to them, point to point (`ExchangeMode::Partners`, the
 //! default). A migration after the faces moved may need any rank: it then
 //! takes the all-to-all-v over every rank, which `ExchangeMode::AllToAll`

@@ -15,7 +15,7 @@ use crate::neighbors::{self, NeighborList, PairOncePlan};
 use crate::particles::{Field, Kind, Particles};
 use crate::physics::pair_noise::NoiseClock;
 use crate::physics::Physics;
-use crate::scene::schema::{Escape, Scene, TimeStepMode};
+use crate::scene::schema::{Axis, Escape, Scene, TimeStepMode};
 use crate::scene::wall::WallFootprint;
 use crate::setup::bounds::Bounds;
 use crate::threads::RowBlocks;
@@ -99,9 +99,6 @@ pub struct Layout {
     pub threads: usize,
     pub exchange: ExchangeMode,
 }
-
-/// Axis names for the log.
-const AXES: [&str; 3] = ["x", "y", "z"];
 
 /// Inner faces to three decimals, for the log.
 fn rounded_faces(slabs: &Slabs) -> Vec<f64> {
@@ -354,7 +351,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
                 self.step,
                 rounded_faces(slabs),
                 if grid.per_column() > 1 {
-                    format!(" across {}, and each column's own across {}", AXES[slabs.axis], AXES[grid.second_axis()])
+                    format!(" across {}, and each column's own across {}", Axis::name_of(slabs.axis), Axis::name_of(grid.second_axis()))
                 } else {
                     String::new()
                 }

@@ -246,7 +246,7 @@ fn log_configuration<const D: usize>(setup: &Setup, physics: &Physics<D>, domain
     );
     let dec = &scene.decomposition;
     let [columns, per_column] = Layout::from_scene(scene).shape(domain.size as usize);
-    let axis_name = |a: usize| ["x", "y", "z"][a];
+    let axis_name = crate::scene::schema::Axis::name_of;
     let boxes = if per_column > 1 {
         format!(
             "{columns} x {per_column} grid ({columns} column(s) across {}, each cut into {per_column} slabs across {})",

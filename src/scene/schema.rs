@@ -247,6 +247,11 @@ impl Axis {
             Axis::Z => 2,
         }
     }
+
+    /// The scene's name of the axis of index `index` (0, 1, 2), as the log writes it.
+    pub fn name_of(index: usize) -> &'static str {
+        ["x", "y", "z"][index]
+    }
 }
 
 fn default_rebalance_every() -> u64 {
