@@ -261,16 +261,27 @@ if memory:
               "| case | particles | ranks x threads | start-up s | peak RSS per rank MB | against 1 rank |\n"
               "|---|---|---|---|---|---|\n" + "\n".join(memory))
 # The targets of issue 16, from the rows above (only those this run measured).
+# A ratio is judged by the median of its per-repeat ratios: the two runs of
+# one repeat follow each other within seconds, while the host's load swings
+# over minutes (the same run has taken 1.8x as long ten minutes apart), so
+# pairing them cancels most of that swing. The ratio of the medians and the
+# range of the paired ratios are printed next to it.
 targets = []
 def verdict(ok):
     return "met" if ok else "**missed**"
+def paired(num, den):
+    ratios = [a["wall"] / b["wall"] for a, b in zip(runs[num], runs[den])]
+    return statistics.median(ratios), min(ratios), max(ratios), med(num, "wall") / med(den, "wall")
 if ("3d-50k", "base") in runs and ("3d-50k", "1") in runs:
-    r = med(("3d-50k", "base"), "wall") / med(("3d-50k", "1"), "wall")
-    targets.append(f"| 3D 50k per core >= 1.6x the baseline {base_rev} | {r:.2f}x | {verdict(r >= 1.6)} |")
+    r, lo, hi, of_medians = paired(("3d-50k", "base"), ("3d-50k", "1"))
+    targets.append(f"| 3D 50k per core >= 1.6x the baseline {base_rev} | {r:.2f}x (repeats {lo:.2f}-{hi:.2f}x; "
+                   f"ratio of medians {of_medians:.2f}x) | {verdict(r >= 1.6)} |")
 for name in ("3d-50k", "2d-40k"):
     if (name, "1x2") in runs and (name, "2") in runs:
-        r = med((name, "1x2"), "wall") / med((name, "2"), "wall")
-        targets.append(f"| {name}: 1 rank x 2 threads within 5 % of 2 ranks | step time {100 * (r - 1):+.1f} % | {verdict(r <= 1.05)} |")
+        r, lo, hi, of_medians = paired((name, "1x2"), (name, "2"))
+        targets.append(f"| {name}: 1 rank x 2 threads within 5 % of 2 ranks | step time {100 * (r - 1):+.1f} % "
+                       f"(repeats {100 * (lo - 1):+.1f} to {100 * (hi - 1):+.1f} %; ratio of medians {100 * (of_medians - 1):+.1f} %) "
+                       f"| {verdict(r <= 1.05)} |")
 if ("3d-1m", "2") in runs:
     t = startup(("3d-1m", "2"))
     targets.append(f"| 3D 1M ball starts within 60 s on 2 ranks | {t:.1f} s | {verdict(t <= 60)} |")

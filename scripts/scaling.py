@@ -451,7 +451,7 @@ def report(root, doc_path, fig_path, seconds, reuse):
       " waits for the slowest rank). Efficiency = the same particles' time on one core over (cores x step).")
     w("")
     w("These costs also go to `src/scaling/measured_costs.json`: `dropmpi check SCENE --cores C` predicts every"
-      " split of C cores with them and names the fastest (`src/scaling/advice.rs`; docs/cluster.md, \"Choosing"
+      " split of C cores, with every grid of its ranks, with them and names the fastest (`src/scaling/advice.rs`; docs/cluster.md, \"Choosing"
       " ranks and threads\").")
     w("")
     w("Against the measured cost runs (the model fed with the cost run's last snapshot, exact work):")

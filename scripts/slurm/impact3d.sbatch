@@ -34,10 +34,16 @@ THREADS=${THREADS:-${SLURM_CPUS_PER_TASK:-1}}
 # pmi2 for MPICH (`srun --mpi=list` names what the site has).
 SRUN_MPI=${SRUN_MPI:-pmi2}
 OUT=${OUT:-out/impact3d}
+# The ranks' grid (decomposition.slabs_per_column: 1 plain slabs, 0 the most
+# nearly square, k columns of k slabs...); unset keeps the scene's.
+SLABS_PER_COLUMN=${SLABS_PER_COLUMN:-}
 MAX_JOBS=${MAX_JOBS:-20}
 JOB_INDEX=${JOB_INDEX:-1}
 # Also a checkpoint every 30 minutes, against a node failure.
 args=(--output "$OUT" --threads "$THREADS" --set checkpoint.every_minutes=30)
+if [ -n "$SLABS_PER_COLUMN" ]; then
+  args+=(--set "decomposition.slabs_per_column=$SLABS_PER_COLUMN")
+fi
 if [ -f "$OUT/checkpoint.h5" ]; then
   args+=(--restart "$OUT/checkpoint.h5")
 fi
@@ -67,7 +73,7 @@ case $code in
       exit 4
     fi
     echo "dropmpi: stopped at the time limit with a checkpoint; resubmitting"
-    SCENE=$SCENE OUT=$OUT THREADS=$THREADS MAX_JOBS=$MAX_JOBS JOB_INDEX=$((JOB_INDEX + 1)) \
+    SCENE=$SCENE OUT=$OUT THREADS=$THREADS SLABS_PER_COLUMN=$SLABS_PER_COLUMN MAX_JOBS=$MAX_JOBS JOB_INDEX=$((JOB_INDEX + 1)) \
       sbatch --export=ALL --ntasks="${SLURM_NTASKS:-4}" --cpus-per-task="$THREADS" scripts/slurm/impact3d.sbatch
     ;;
   *) echo "dropmpi: failed with exit code $code (1 I/O, 2 bad input, 3 unstable); not resubmitting" >&2; exit $code ;;

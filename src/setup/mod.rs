@@ -16,7 +16,7 @@ use crate::physics::Physics;
 use crate::scaling::advice::{best_layout, measured_costs, Layout, Spread, MAX_THREADS_PER_RANK};
 use crate::scaling::cost::Traffic;
 use crate::scene::init::{drop_particle_count, for_each_lattice_point};
-use crate::scene::schema::{Scene, WallSection, WallShape};
+use crate::scene::schema::{Axis, Scene, WallSection, WallShape};
 use crate::scene::validate::Setup;
 use crate::scene::wall::for_each_wall_particle;
 use crate::scene::SceneError;
@@ -232,20 +232,35 @@ pub fn check_and_lay_out(setup: &Setup, cores: Option<usize>) -> Result<String, 
                 .iter()
                 .zip(&l.predictions)
                 .map(|((name, spread), p)| {
+                    let [a, b] = spread.extents();
                     format!(
-                        "{name} ({} fluid particles over {:.1}) {:.0} %",
+                        "{name} ({} fluid particles over {a:.1} x {b:.1}) {:.0} %",
                         spread.particles(),
-                        spread.extent(),
                         100.0 * p.efficiency
                     )
                 })
                 .collect();
+            let (split, second) = (
+                Axis::name_of(axis),
+                Axis::name_of(scene.decomposition.second_axis_index(scene.dimension)),
+            );
+            let grid = if l.slabs_per_column == 1 {
+                format!("as {} slabs across {split}", l.ranks)
+            } else if l.columns() == 1 {
+                format!("as one column of {} slabs across {second}", l.ranks)
+            } else {
+                format!(
+                    "as {} columns across {split} of {} slabs across {second}",
+                    l.columns(),
+                    l.slabs_per_column
+                )
+            };
             format!(
-                "\nlayout for {c} cores: {} ranks x {} threads (the split the scaling model predicts fastest with at most {} threads per rank, slabs across {:?}, halo {:.2}, {:.0} list entries per particle; efficiency {}; docs/cluster.md)",
+                "\nlayout for {c} cores: {} ranks x {} threads, {grid} (decomposition.slabs_per_column = {}; the split the scaling model predicts fastest with at most {} threads per rank and every grid of the ranks, halo {:.2}, {:.0} list entries per particle; efficiency {}; docs/cluster.md)",
                 l.ranks,
                 l.threads,
+                l.slabs_per_column,
                 MAX_THREADS_PER_RANK,
-                scene.decomposition.split_axis,
                 inputs.halo,
                 inputs.work_per_particle - 1.0,
                 states.join(", "),
@@ -272,8 +287,9 @@ pub struct LayoutInputs {
     /// Every initial particle, wall included.
     pub particles: usize,
     /// The unrelaxed initial fluid ("start") and, when the scene has a
-    /// domain box, the same particles spread evenly across it ("spread": an
-    /// impact's film at its widest), named.
+    /// domain box, the same particles spread evenly across it as a film on
+    /// the wall ("spread": an impact's film at its widest), named; each on
+    /// the split axis and the second axis.
     pub states: Vec<(&'static str, Spread)>,
     pub halo: f64,
     /// 1 plus the list entries of a particle in the bulk liquid (the
@@ -296,14 +312,32 @@ fn layout_inputs_of<const D: usize>(setup: &Setup, axis: usize) -> Result<Layout
         _ => 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3),
     };
     let work_per_particle = 1.0 + (ball * setup.rho_liquid / scene.material.mass - 1.0).max(0.0);
-    let fluid: Vec<f64> = (0..particles.len())
+    let second = scene.decomposition.second_axis_index(D);
+    let fluid: Vec<[f64; 2]> = (0..particles.len())
         .filter(|&i| particles.kind[i] == Kind::Fluid)
-        .map(|i| particles.position[i][axis])
+        .map(|i| [particles.position[i][axis], particles.position[i][second]])
         .collect();
     let mut states = vec![("start", Spread::of_coordinates(&fluid, work_per_particle))];
     if let Some(b) = &scene.domain {
-        let spread = Spread::even(fluid.len() as u64, b.max[axis] - b.min[axis], work_per_particle);
-        states.push(("spread", spread));
+        // Walls lie across y and gravity acts along -y (or in the x-y plane
+        // of an incline): the film at its widest fills the box across every
+        // other axis, and along y it is as thick as the liquid's volume over
+        // that area.
+        const WALL_NORMAL: usize = 1;
+        let width = |a: usize| (b.max[a] - b.min[a]).max(0.0);
+        let area: f64 = (0..D).filter(|&a| a != WALL_NORMAL).map(width).product();
+        let volume = fluid.len() as f64 * scene.material.mass / setup.rho_liquid;
+        let film = |a: usize| {
+            if a == WALL_NORMAL {
+                (volume / area).min(width(a))
+            } else {
+                width(a)
+            }
+        };
+        states.push((
+            "spread",
+            Spread::even(fluid.len() as u64, [film(axis), film(second)], work_per_particle),
+        ));
     }
     let costs = measured_costs();
     Ok(LayoutInputs {

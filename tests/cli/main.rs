@@ -311,7 +311,7 @@ fn check_suggests_ranks_and_threads_for_a_core_count() {
         let prefix = format!("layout for {cores} cores: ");
         let split = last.strip_prefix(&prefix).unwrap_or_else(|| panic!("{stdout}"));
         let numbers: Vec<usize> = split
-            .split(" (")
+            .split(", as ")
             .next()
             .unwrap()
             .split(" ranks x ")
@@ -319,12 +319,21 @@ fn check_suggests_ranks_and_threads_for_a_core_count() {
             .collect();
         assert_eq!(numbers.len(), 2, "{last}");
         assert_eq!(numbers[0] * numbers[1], cores, "{last}");
-        // The box is 40 wide; the drop's start is narrower.
+        // The grid of the ranks, as the key that asks for it.
+        let per_column: usize = last
+            .split("(decomposition.slabs_per_column = ")
+            .nth(1)
+            .and_then(|rest| rest.split(';').next())
+            .and_then(|k| k.parse().ok())
+            .unwrap_or_else(|| panic!("{last}"));
+        assert_eq!(numbers[0] % per_column, 0, "{last}");
+        // The box is 40 wide; the drop's start is narrower, and the film
+        // on the wall is thinner along y.
         assert!(last.contains("; efficiency start ("), "{last}");
-        assert!(last.contains("fluid particles over 40.0) "), "{last}");
+        assert!(last.contains("fluid particles over 40.0 x "), "{last}");
         if cores == 1 {
             assert!(
-                last.contains("1 ranks x 1 threads") && last.contains(") 100 %"),
+                last.contains("1 ranks x 1 threads, as 1 slabs across x") && last.contains(") 100 %"),
                 "{last}"
             );
         }
