@@ -118,11 +118,6 @@ impl Spread {
         self.particles
     }
 
-    /// The width the particles span along the split axis (the box's, for `even`).
-    pub fn extent(&self) -> f64 {
-        self.extent[0]
-    }
-
     /// The widths the particles span along the split and the second axis.
     pub fn extents(&self) -> [f64; 2] {
         self.extent
