@@ -25,6 +25,16 @@ impl StateExtremes {
         ]
     }
 
+    /// The extremes of two parts together.
+    pub fn of_both(self, other: Self) -> Self {
+        Self {
+            sound_speed_max: self.sound_speed_max.max(other.sound_speed_max),
+            speed_max: self.speed_max.max(other.speed_max),
+            acceleration_max: self.acceleration_max.max(other.acceleration_max),
+            density_min: self.density_min.min(other.density_min),
+        }
+    }
+
     pub fn from_maxima(m: [f64; 4]) -> Self {
         Self {
             sound_speed_max: m[0],
@@ -37,8 +47,19 @@ impl StateExtremes {
 
 /// The extremes over the owned fluid particles of this rank.
 pub fn state_extremes<const D: usize>(p: &Particles<D>, physics: &Physics<D>) -> StateExtremes {
+    state_extremes_of(p, physics, 0..p.n_owned)
+}
+
+/// The extremes over the owned fluid particles of `rows`. Each max and min
+/// is exact, so those of a cut into parts, combined (`of_both`), are the
+/// whole's.
+pub fn state_extremes_of<const D: usize>(
+    p: &Particles<D>,
+    physics: &Physics<D>,
+    rows: std::ops::Range<usize>,
+) -> StateExtremes {
     let (mut c_max, mut v_max, mut a_max, mut rho_min) = (0.0f64, 0.0f64, 0.0f64, f64::INFINITY);
-    for i in 0..p.n_owned {
+    for i in rows {
         if p.kind[i] != Kind::Fluid {
             continue;
         }

@@ -150,6 +150,61 @@ pub fn map_blocks<T: Send>(blocks: &RowBlocks, work: impl Fn(Range<usize>) -> T 
         .collect()
 }
 
+/// Columns of rows that the blocks of a pass write in place: every block
+/// gets the part of the columns that holds its own rows (`split_rows`), so
+/// the threads write disjoint memory and no vector of rows has to be
+/// copied into the particle arrays on one thread afterwards (that copy was
+/// a serial part of every pass: docs/performance.md).
+pub trait RowColumns: Send + Sized {
+    /// The rows before `mid` and the rest, each indexed from 0.
+    fn split_rows(self, mid: usize) -> (Self, Self);
+}
+
+/// One column. An empty one (an optional field that is off) splits into
+/// two empty ones, so that a pass can carry it without using it.
+impl<T: Send> RowColumns for &mut [T] {
+    fn split_rows(self, mid: usize) -> (Self, Self) {
+        if self.is_empty() {
+            return self.split_at_mut(0);
+        }
+        self.split_at_mut(mid)
+    }
+}
+
+impl<A: RowColumns, B: RowColumns> RowColumns for (A, B) {
+    fn split_rows(self, mid: usize) -> (Self, Self) {
+        let (a0, a1) = self.0.split_rows(mid);
+        let (b0, b1) = self.1.split_rows(mid);
+        ((a0, b0), (a1, b1))
+    }
+}
+
+/// `work(rows, part)` for every block of `blocks`, each on its own thread
+/// (block 0 on the calling thread), where `part` is the part of `columns`
+/// that holds the block's rows (row `rows.start + k` at index k). `columns`
+/// holds rows `0..blocks.rows()` (an empty column none).
+pub fn write_blocks<C: RowColumns>(blocks: &RowBlocks, columns: C, work: impl Fn(Range<usize>, C) + Sync) {
+    let mut parts = Vec::with_capacity(blocks.threads());
+    let (mut rest, mut at) = (columns, 0);
+    for b in blocks.blocks() {
+        let (part, tail) = rest.split_rows(b.end - at);
+        parts.push(Mutex::new(Some(part)));
+        (rest, at) = (tail, b.end);
+    }
+    let take = |k: usize| {
+        parts[k]
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take()
+            .expect("each block's part is taken once")
+    };
+    match blocks.threads() {
+        0 => {}
+        1 => work(blocks.blocks()[0].clone(), take(0)),
+        jobs => on_crew(jobs, &|k| work(blocks.blocks()[k].clone(), take(k))),
+    }
+}
+
 /// How long a worker keeps polling for the next job before it sleeps. The
 /// gaps between the passes of a step are well under this; a pause for
 /// output, or the end of a run, puts the workers to sleep.
@@ -430,6 +485,37 @@ mod tests {
         let inner = RowBlocks::balanced(3, 50, |_| 1);
         let sums = map_rows(&outer, |k| map_rows(&inner, |i| i * k).iter().sum::<usize>());
         assert_eq!(sums, (0..4).map(|k| k * 49 * 50 / 2).collect::<Vec<_>>());
+    }
+
+    /// Each block writes its own rows in place: every row once, at its
+    /// index, on any thread count; an empty column rides along unused.
+    #[test]
+    fn write_blocks_writes_every_row_in_place_once() {
+        let n = 777;
+        for threads in 1..=5 {
+            let blocks = RowBlocks::balanced(threads, n, |i| (i % 5) as u64);
+            let mut squares = vec![0u64; n + 3];
+            let mut unused: Vec<f64> = Vec::new();
+            let ids: Vec<_> = (0..blocks.threads()).map(|_| Mutex::new(None)).collect();
+            write_blocks(&blocks, (&mut squares[..n], &mut unused[..]), |rows, (out, empty)| {
+                assert_eq!(out.len(), rows.len());
+                assert!(empty.is_empty());
+                let k = blocks.blocks().iter().position(|b| *b == rows).expect("a block");
+                *ids[k].lock().unwrap() = Some(format!("{:?}", std::thread::current().id()));
+                for (slot, i) in out.iter_mut().zip(rows) {
+                    *slot += (i * i) as u64 + 1;
+                }
+            });
+            let expected: Vec<u64> = (0..n as u64).map(|i| i * i + 1).chain([0, 0, 0]).collect();
+            assert_eq!(squares, expected, "{threads} threads");
+            let mut ids: Vec<_> = ids
+                .into_iter()
+                .map(|m| m.into_inner().unwrap().expect("every block ran"))
+                .collect();
+            ids.sort();
+            ids.dedup();
+            assert_eq!(ids.len(), threads, "one thread per block");
+        }
     }
 
     #[test]

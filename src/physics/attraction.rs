@@ -9,7 +9,7 @@
 use crate::kernel::Kernel;
 use crate::neighbors::{BlockSources, NeighborList, PairOncePlan};
 use crate::particles::Particles;
-use crate::threads::{map_blocks, RowBlocks};
+use crate::threads::{write_blocks, RowBlocks};
 use nalgebra::SVector;
 
 /// Scene section `[attraction]`.
@@ -65,16 +65,22 @@ impl Attraction {
     /// and the particles outside a block (ghosts, other blocks' rows; in
     /// `plan`) give their terms at their place in it. A row's sums thus
     /// depend on the global particle set only, not on ranks, threads or
-    /// storage order.
+    /// storage order. Into `sums`, whose memory a run reuses.
     pub fn row_sums<const D: usize, const ENERGY: bool>(
         long: &Kernel<D>,
         nl: &NeighborList,
         plan: &PairOncePlan,
         blocks: &RowBlocks,
         p: &Particles<D>,
-    ) -> Vec<(SVector<f64, D>, f64)> {
+        sums: &mut Vec<(SVector<f64, D>, f64)>,
+    ) {
         let uniform_mass = p.uniform_mass();
-        let parts = map_blocks(blocks, |rows| {
+        // Every row is written below (each block's rows are its plan's rows).
+        sums.clear();
+        sums.resize(blocks.rows(), (SVector::zeros(), 0.0));
+        // Each block writes its rows' sums in place: no per-block vectors
+        // joined on one thread.
+        write_blocks(blocks, &mut sums[..], |rows, out| {
             let k = blocks
                 .blocks()
                 .iter()
@@ -82,15 +88,10 @@ impl Attraction {
                 .expect("a block of these rows");
             let part = &plan.blocks[k];
             match uniform_mass {
-                Some(m) => Self::block_sums::<D, ENERGY>(long, nl, part, rows, p, |_| m),
-                None => Self::block_sums::<D, ENERGY>(long, nl, part, rows, p, |j| p.mass[j]),
+                Some(m) => Self::block_sums::<D, ENERGY>(long, nl, part, rows, p, |_| m, out),
+                None => Self::block_sums::<D, ENERGY>(long, nl, part, rows, p, |j| p.mass[j], out),
             }
         });
-        let mut sums = Vec::with_capacity(blocks.rows());
-        for part in parts {
-            sums.extend(part);
-        }
-        sums
     }
 
     /// `row_sums` of the block `rows` (one thread).
@@ -102,8 +103,10 @@ impl Attraction {
         rows: std::ops::Range<usize>,
         p: &Particles<D>,
         mass_of: impl Fn(usize) -> f64 + Copy,
-    ) -> Vec<(SVector<f64, D>, f64)> {
+        sums: &mut [(SVector<f64, D>, f64)],
+    ) {
         let (base, len) = (rows.start, rows.len());
+        debug_assert_eq!(sums.len(), len);
         // The lower sums of the block's rows, and one slot more where the
         // terms for particles outside the block go (never read): a select
         // of the slot instead of a branch per pair.
@@ -112,7 +115,6 @@ impl Attraction {
             grad: vec![SVector::<f64, D>::zeros(); len + 1],
             work: vec![0.0; len + 1],
         };
-        let mut sums = vec![(SVector::<f64, D>::zeros(), 0.0); len];
         let mut next_source = 0;
         for &i in &part.rows {
             let i = i as usize;
@@ -132,7 +134,6 @@ impl Attraction {
             sums[slot] = (lower.grad[slot] + grad, lower.work[slot] + work);
         }
         debug_assert_eq!(next_source, part.sources.len(), "a source below a row of its block");
-        sums
     }
 
     /// The terms of source g (a particle outside the block) into the lower

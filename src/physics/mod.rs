@@ -9,6 +9,7 @@
 pub mod anti_clumping;
 pub mod artificial_viscosity;
 pub mod attraction;
+mod columns;
 pub mod conduction;
 pub mod core;
 pub mod eos;
@@ -26,10 +27,11 @@ use crate::kernel::Kernel;
 use crate::neighbors::{Cutoffs, NeighborList, PairOncePlan};
 use crate::particles::{Field, Kind, Particles};
 use crate::scene::schema::{CaloricDensityChoice, Scene, WallShape};
-use crate::threads::{map_rows, RowBlocks};
+use crate::threads::{map_rows, write_blocks, RowBlocks};
 use anti_clumping::AntiClumping;
 use artificial_viscosity::ArtificialViscosity;
 use attraction::Attraction;
+use columns::{DensityColumns, ForceColumns};
 use conduction::Conduction;
 use eos::VdwEos;
 use gravity::Gravity;
@@ -223,28 +225,30 @@ impl<const D: usize> Physics<D> {
     pub fn density_pass(&self, p: &mut Particles<D>, nl: &NeighborList, blocks: &RowBlocks) {
         assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
         let uniform_mass = p.uniform_mass();
-        let rows = map_rows(blocks, |i| {
-            (p.kind[i] == Kind::Fluid).then(|| self.density_row(p, nl, i, uniform_mass))
+        // Each block writes its rows in place (columns.rs says why).
+        let mut columns = DensityColumns::take_from(p);
+        let read: &Particles<D> = p;
+        write_blocks(blocks, columns.rows(read.n_owned), |rows, mut part| {
+            for (k, i) in rows.enumerate() {
+                if read.kind[i] == Kind::Fluid {
+                    let row = self.density_row(read, nl, i, uniform_mass, part.internal_energy(k));
+                    part.set(k, row);
+                }
+            }
         });
-        for (i, row) in rows.into_iter().enumerate() {
-            let Some(row) = row else { continue };
-            p.density[i] = row.density;
-            if let Some(rho_long) = row.density_long {
-                p.density_long[i] = rho_long;
-            }
-            p.internal_energy[i] = row.internal_energy;
-            p.temperature[i] = row.temperature;
-            p.pressure[i] = row.pressure;
-            p.pressure_over_rho2[i] = row.pressure_over_rho2;
-            if let Some(stress) = row.stress_over_rho2 {
-                p.stress_over_rho2[i] = stress;
-            }
-        }
+        columns.put_back(p);
     }
 
     /// Pass 1 for owned fluid particle i: reads positions, velocities and
-    /// masses of its neighbours and its own u.
-    fn density_row(&self, p: &Particles<D>, nl: &NeighborList, i: usize, uniform_mass: Option<f64>) -> DensityRow<D> {
+    /// masses of its neighbours; `u_i` is its own u (the pass writes it).
+    fn density_row(
+        &self,
+        p: &Particles<D>,
+        nl: &NeighborList,
+        i: usize,
+        uniform_mass: Option<f64>,
+        u_i: f64,
+    ) -> DensityRow<D> {
         let xi = p.position[i];
         let vi = p.velocity[i];
         let mut rho = p.mass[i] * self.short.w0();
@@ -280,10 +284,7 @@ impl<const D: usize> Physics<D> {
         };
         let (temperature, internal_energy) = match self.thermostat {
             Some(t) => (t.temperature, self.internal_energy_at(t.temperature, rho_star)),
-            None => (
-                (p.internal_energy[i] + self.eos.a * rho_star) / self.heat_capacity,
-                p.internal_energy[i],
-            ),
+            None => ((u_i + self.eos.a * rho_star) / self.heat_capacity, u_i),
         };
         let pressure = self.eos.repulsive_pressure(rho, temperature);
         let inv_rho2 = 1.0 / (rho * rho);
@@ -372,61 +373,66 @@ impl<const D: usize> Physics<D> {
         assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
         let Some(cond) = &self.conduction else { return };
         let h2 = self.short.h * self.short.h;
-        let rows = map_rows(blocks, |i| {
-            if p.kind[i] != Kind::Fluid {
-                return None;
-            }
-            let xi = p.position[i];
+        // Each block writes its rows in place (columns.rs says why).
+        let mut column = std::mem::take(&mut p.heat_flux_over_rho2);
+        let read: &Particles<D> = p;
+        let row = |i: usize| {
+            let xi = read.position[i];
             let mut q = SVector::<f64, D>::zeros();
             for &j in nl.short(i) {
                 let j = j as usize;
-                let x_ij = xi - p.position[j];
+                let x_ij = xi - read.position[j];
                 let r2 = x_ij.norm_squared();
                 if r2 >= h2 {
                     continue;
                 }
                 let grad_w = x_ij * self.short.dwdr_over_r_inside(r2.sqrt());
                 q += Conduction::flux_pair(
-                    p.mass[j],
-                    p.density[i],
-                    p.density[j],
-                    p.temperature[i],
-                    p.temperature[j],
+                    read.mass[j],
+                    read.density[i],
+                    read.density[j],
+                    read.temperature[i],
+                    read.temperature[j],
                     &grad_w,
                 );
             }
-            let rho = p.density[i];
-            Some(q * (-cond.kappa / (rho * rho)))
-        });
-        for (i, q) in rows.into_iter().enumerate() {
-            if let Some(q) = q {
-                p.heat_flux_over_rho2[i] = q;
+            let rho = read.density[i];
+            q * (-cond.kappa / (rho * rho))
+        };
+        write_blocks(blocks, &mut column[..read.n_owned], |rows, part| {
+            for (k, i) in rows.enumerate() {
+                if read.kind[i] == Kind::Fluid {
+                    part[k] = row(i);
+                }
             }
-        }
+        });
+        p.heat_flux_over_rho2 = column;
     }
 
     /// The attraction's sums of every row (pass 3's first part), each pair
     /// once (`Attraction::row_sums` with `plan`, made for `nl` and `blocks`);
     /// empty without the attraction. Apart from `force_pass` so that a run
     /// can time it: the scaling model prices its pairs apart from the
-    /// entries the other passes visit (docs/scaling.md).
+    /// entries the other passes visit (docs/scaling.md). Into `sums`, whose
+    /// memory a run reuses.
     pub fn attraction_sums(
         &self,
         p: &Particles<D>,
         nl: &NeighborList,
         blocks: &RowBlocks,
         plan: &PairOncePlan,
-    ) -> Vec<(SVector<f64, D>, f64)> {
+        sums: &mut Vec<(SVector<f64, D>, f64)>,
+    ) {
         match (&self.attraction, &self.long) {
             (Some(_), Some(long)) => {
                 assert_eq!(plan.blocks.len(), blocks.threads(), "a plan of other row blocks");
                 if self.energy_mode() {
-                    Attraction::row_sums::<D, true>(long, nl, plan, blocks, p)
+                    Attraction::row_sums::<D, true>(long, nl, plan, blocks, p, sums)
                 } else {
-                    Attraction::row_sums::<D, false>(long, nl, plan, blocks, p)
+                    Attraction::row_sums::<D, false>(long, nl, plan, blocks, p, sums)
                 }
             }
-            _ => Vec::new(),
+            _ => sums.clear(),
         }
     }
 
@@ -452,19 +458,20 @@ impl<const D: usize> Physics<D> {
         if self.attraction.is_some() {
             assert_eq!(attraction_sums.len(), p.n_owned, "attraction sums of another list");
         }
-        let rows = if self.energy_mode() {
-            map_rows(blocks, |i| {
-                self.force_row::<true>(p, nl, i, clock, uniform_mass, attraction_sums)
-            })
-        } else {
-            map_rows(blocks, |i| {
-                self.force_row::<false>(p, nl, i, clock, uniform_mass, attraction_sums)
-            })
-        };
-        for (i, (acc, du)) in rows.into_iter().enumerate() {
-            p.acceleration[i] = acc;
-            p.energy_rate[i] = du;
-        }
+        // Each block writes its rows in place (columns.rs says why).
+        let mut columns = ForceColumns::take_from(p);
+        let read: &Particles<D> = p;
+        let energy_mode = self.energy_mode();
+        write_blocks(blocks, columns.rows(read.n_owned), |rows, (acc, du)| {
+            for (k, i) in rows.enumerate() {
+                (acc[k], du[k]) = if energy_mode {
+                    self.force_row::<true>(read, nl, i, clock, uniform_mass, attraction_sums)
+                } else {
+                    self.force_row::<false>(read, nl, i, clock, uniform_mass, attraction_sums)
+                };
+            }
+        });
+        columns.put_back(p);
     }
 
     /// Pass 3 for owned particle i: (acceleration, du/dt); zero for a wall
@@ -538,7 +545,7 @@ impl<const D: usize> Physics<D> {
 }
 
 /// What pass 1 computes for one owned fluid particle.
-struct DensityRow<const D: usize> {
+pub struct DensityRow<const D: usize> {
     density: f64,
     /// rhoL, when rho* = rhoL needs it.
     density_long: Option<f64>,

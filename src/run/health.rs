@@ -4,88 +4,113 @@
 //! the last good state.
 
 use super::output::Output;
-use super::simulation::{Simulation, StateFailure};
+use super::simulation::{Limits, Simulation, StateFailure};
 use super::RunError;
-use crate::particles::{Kind, OwnedState};
+use crate::particles::{Kind, OwnedState, Particles};
+use crate::physics::Physics;
+use std::ops::Range;
 
-impl<const D: usize> Simulation<'_, D> {
-    /// What is wrong with owned fluid particle i, if anything: (quantity, detail).
-    fn particle_problem(&self, i: usize) -> Option<(&'static str, String)> {
-        let p = &self.particles;
-        let x = p.position[i];
-        if x.iter().chain(p.velocity[i].iter()).any(|v| !v.is_finite()) || !p.internal_energy[i].is_finite() {
-            return Some((
-                "position/velocity/internal_energy",
-                "is not finite (NaN or infinite)".into(),
-            ));
-        }
-        let limit = self.limits.density_limit;
-        let stop = self.physics.eos.density_stop(limit);
-        if !(p.density[i] < stop) {
-            let detail = if self.physics.eos.continued_above.is_some() {
-                format!(
+/// What is wrong with owned fluid particle i, if anything: (quantity, detail).
+/// Reads particle i alone, so the rows of a thread block can be checked
+/// apart (`first_failure`).
+fn particle_problem<const D: usize>(
+    p: &Particles<D>,
+    physics: &Physics<D>,
+    limits: &Limits<D>,
+    i: usize,
+) -> Option<(&'static str, String)> {
+    let x = p.position[i];
+    if x.iter().chain(p.velocity[i].iter()).any(|v| !v.is_finite()) || !p.internal_energy[i].is_finite() {
+        return Some((
+            "position/velocity/internal_energy",
+            "is not finite (NaN or infinite)".into(),
+        ));
+    }
+    let limit = limits.density_limit;
+    let stop = physics.eos.density_stop(limit);
+    if !(p.density[i] < stop) {
+        let detail = if physics.eos.continued_above.is_some() {
+            format!(
                     "{:.6} reached 2 x {limit}/b = {stop:.4} (the continued EOS has no pole; particles piled up; run.density_limit)",
                     p.density[i]
                 )
-            } else {
-                format!(
+        } else {
+            format!(
                     "{:.6} reached {limit}/b = {stop:.4} (the vdW pole is at 1/b; run.density_limit; material.continued_above continues the EOS past it)",
                     p.density[i]
                 )
-            };
-            return Some(("density", detail));
-        }
-        // Energy mode: near the pole the vdW adiabat is steep (T ~ rho/(1 - b rho)
-        // in 2D), so a particle whose density falls from 1.78 to 1.5 cools by
-        // a factor 2.7; without viscosity or conduction to heat it back, T
-        // can reach 0 and below (u < -a rho*), where the pressure turns
-        // negative and the particles clump: garbage, not physics.
-        if self.physics.energy_mode() && !(p.temperature[i] > 0.0) {
-            let detail = format!(
+        };
+        return Some(("density", detail));
+    }
+    // Energy mode: near the pole the vdW adiabat is steep (T ~ rho/(1 - b rho)
+    // in 2D), so a particle whose density falls from 1.78 to 1.5 cools by
+    // a factor 2.7; without viscosity or conduction to heat it back, T
+    // can reach 0 and below (u < -a rho*), where the pressure turns
+    // negative and the particles clump: garbage, not physics.
+    if physics.energy_mode() && !(p.temperature[i] > 0.0) {
+        let detail = format!(
                 "{:.6} fell to or below 0 (energy mode: expansion cooled the particle; material.caloric_density = \"long\" or [conduction] keep it warmer, [thermostat] holds T; docs/stability.md)",
                 p.temperature[i]
             );
-            return Some(("temperature", detail));
-        }
-        let bounds = self.limits.bounds;
-        if bounds.outside(&x) {
-            let detail = format!(
-                "{:?} left the domain [{:?}, {:?}]",
-                x.as_slice(),
-                bounds.min.as_slice(),
-                bounds.max.as_slice()
-            );
-            return Some(("position", detail));
-        }
-        let wall = self.limits.wall.filter(|w| w.behind(&x))?;
-        let detail = format!(
-            "y = {:.4} is behind the wall (bottom row at y = {:.4}): the wall leaked",
-            x[1], wall.bottom
-        );
-        Some(("position", detail))
+        return Some(("temperature", detail));
     }
+    let bounds = limits.bounds;
+    if bounds.outside(&x) {
+        let detail = format!(
+            "{:?} left the domain [{:?}, {:?}]",
+            x.as_slice(),
+            bounds.min.as_slice(),
+            bounds.max.as_slice()
+        );
+        return Some(("position", detail));
+    }
+    let wall = limits.wall.filter(|w| w.behind(&x))?;
+    let detail = format!(
+        "y = {:.4} is behind the wall (bottom row at y = {:.4}): the wall leaked",
+        x[1], wall.bottom
+    );
+    Some(("position", detail))
+}
 
+/// The bad owned fluid particle of `rows` with the lowest id, if any, as a
+/// failure at `step`. The lowest id does not depend on how the rows are cut
+/// (ranks, thread blocks): `first_of` of the parts is that of the whole.
+pub fn first_failure<const D: usize>(
+    p: &Particles<D>,
+    physics: &Physics<D>,
+    limits: &Limits<D>,
+    rows: Range<usize>,
+    step: u64,
+) -> Option<StateFailure> {
+    let mut first: Option<StateFailure> = None;
+    for i in rows {
+        if p.kind[i] != Kind::Fluid {
+            continue;
+        }
+        let found = particle_problem(p, physics, limits, i).map(|(quantity, detail)| StateFailure {
+            step,
+            particle: p.id[i],
+            quantity,
+            detail,
+        });
+        first = first_of(first, found);
+    }
+    first
+}
+
+/// The failure with the lower particle id of two (either may be None).
+pub fn first_of(a: Option<StateFailure>, b: Option<StateFailure>) -> Option<StateFailure> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(if b.particle < a.particle { b } else { a }),
+        (a, b) => a.or(b),
+    }
+}
+
+impl<const D: usize> Simulation<'_, D> {
     /// The first bad particle of this rank, in id order, if any.
     pub fn check_state(&self) -> Option<StateFailure> {
-        let p = &self.particles;
-        let mut worst: Option<StateFailure> = None;
-        for i in 0..p.n_owned {
-            if p.kind[i] != Kind::Fluid {
-                continue;
-            }
-            let found = self.particle_problem(i).map(|(quantity, detail)| StateFailure {
-                step: self.step,
-                particle: p.id[i],
-                quantity,
-                detail,
-            });
-            if let Some(f) = found {
-                if worst.as_ref().is_none_or(|w| f.particle < w.particle) {
-                    worst = Some(f);
-                }
-            }
-        }
-        worst
+        let n = self.particles.n_owned;
+        first_failure(&self.particles, &self.physics, &self.limits, 0..n, self.step)
     }
 }
 

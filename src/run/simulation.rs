@@ -4,6 +4,7 @@
 //! reduction. The driver (`run/mod.rs`) and the relaxation (`setup/relax.rs`)
 //! both step it.
 
+use super::health;
 use super::progress::PassTimers;
 use super::schedule::Requests;
 use crate::domain::exchange::{Decomposition, ExchangeMode};
@@ -18,7 +19,7 @@ use crate::physics::Physics;
 use crate::scene::schema::{Axis, Escape, Scene, TimeStepMode};
 use crate::scene::wall::WallFootprint;
 use crate::setup::bounds::Bounds;
-use crate::threads::RowBlocks;
+use crate::threads::{map_blocks, RowBlocks};
 use nalgebra::SVector;
 use std::time::Instant;
 
@@ -167,6 +168,17 @@ pub struct StateFailure {
     pub detail: String,
 }
 
+/// What `close_step` reads off the owned particles of this rank.
+struct OwnedScan {
+    /// The extremes of the step limit.
+    extremes: integrate::StateExtremes,
+    /// The largest squared distance a fluid particle moved since the last
+    /// rebuild (0 before the first).
+    moved2: f64,
+    /// The bad particle with the lowest id, if any.
+    failure: Option<StateFailure>,
+}
+
 /// The state of one running simulation on this rank.
 pub struct Simulation<'d, const D: usize> {
     pub physics: Physics<D>,
@@ -211,6 +223,8 @@ pub struct Simulation<'d, const D: usize> {
     /// Reused buffers for the half-step v and u of `step`.
     half_velocity: Vec<SVector<f64, D>>,
     half_energy: Vec<f64>,
+    /// The attraction's row sums of the last force evaluation (memory reused).
+    attraction_sums: Vec<(SVector<f64, D>, f64)>,
     /// Reused buffer of the step's particle shifts (`[shifting]` only): made
     /// from the state at the end of each step and used at once, never kept.
     shift: Vec<SVector<f64, D>>,
@@ -280,6 +294,7 @@ impl<'d, const D: usize> Simulation<'d, D> {
             rebuild_next: true,
             half_velocity: Vec::new(),
             half_energy: Vec::new(),
+            attraction_sums: Vec::new(),
             shift: Vec::new(),
             failure: None,
             local_requests: Requests::default(),
@@ -376,18 +391,14 @@ impl<'d, const D: usize> Simulation<'d, D> {
     /// moved + dt (v_max + dt/2 a_max). One synchronisation instead of three
     /// keeps ranks from waiting on each other.
     pub fn close_step(&mut self, first: bool) {
-        let p = &self.particles;
-        let extremes = integrate::state_extremes(p, &self.physics);
-        let mut moved2 = 0.0f64;
-        if self.built_at.len() == p.n_owned {
-            for i in 0..p.n_owned {
-                if p.kind[i] == Kind::Fluid {
-                    moved2 = moved2.max((p.position[i] - self.built_at[i]).norm_squared());
-                }
-            }
-        }
+        let scan = self.scan_owned();
         // NaN positions count as "moved": rebuild, and the state check reports them.
-        let mut moved = if moved2.is_nan() { f64::INFINITY } else { moved2.sqrt() };
+        let mut moved = if scan.moved2.is_nan() {
+            f64::INFINITY
+        } else {
+            scan.moved2.sqrt()
+        };
+        self.failure = scan.failure;
         // Excluding a particle changes the lists: every rank rebuilds next.
         let excluded = if self.limits.exclude_escaped {
             self.exclude_escapees()
@@ -396,8 +407,10 @@ impl<'d, const D: usize> Simulation<'d, D> {
         };
         if !excluded.is_empty() {
             moved = f64::INFINITY;
+            // The excluded ones are not failures: check again without them.
+            self.failure = self.check_state();
         }
-        self.failure = self.check_state();
+        let extremes = scan.extremes;
         let [c, v, a, rho, moved, failed, timer, usr1, term] = {
             let e = extremes.to_maxima();
             let flag = if self.failure.is_some() { 1.0 } else { 0.0 };
@@ -416,6 +429,46 @@ impl<'d, const D: usize> Simulation<'d, D> {
         self.failed_somewhere = failed > 0.0;
         let reach = moved + self.dt * (v + 0.5 * self.dt * a);
         self.rebuild_next = self.layout.skin <= 0.0 || !(reach < 0.5 * self.layout.skin);
+    }
+
+    /// `close_step`'s look at every owned particle, in one hand-off to the
+    /// threads of the passes' row blocks (one per step: a hand-off per loop
+    /// cost more than the loops: docs/performance.md). Each part is exact
+    /// (max, min, lowest id), so the blocks give the serial result.
+    fn scan_owned(&self) -> OwnedScan {
+        let (p, physics, limits, step) = (&self.particles, &self.physics, &self.limits, self.step);
+        // The positions of the last rebuild (none before the first).
+        let built_at = (self.built_at.len() == p.n_owned).then_some(&self.built_at[..]);
+        let single;
+        let blocks = if self.row_blocks.rows() == p.n_owned {
+            &self.row_blocks
+        } else {
+            single = RowBlocks::single(p.n_owned);
+            &single
+        };
+        let parts = map_blocks(blocks, |rows| {
+            let mut moved2 = 0.0f64;
+            if let Some(built_at) = built_at {
+                for i in rows.clone() {
+                    if p.kind[i] == Kind::Fluid {
+                        moved2 = moved2.max((p.position[i] - built_at[i]).norm_squared());
+                    }
+                }
+            }
+            OwnedScan {
+                extremes: integrate::state_extremes_of(p, physics, rows.clone()),
+                moved2,
+                failure: health::first_failure(p, physics, limits, rows, step),
+            }
+        });
+        parts
+            .into_iter()
+            .reduce(|a, b| OwnedScan {
+                extremes: a.extremes.of_both(b.extremes),
+                moved2: a.moved2.max(b.moved2),
+                failure: health::first_of(a.failure, b.failure),
+            })
+            .expect("at least one block")
     }
 
     /// Exclude this rank's fluid particles that have left the domain box:
@@ -568,15 +621,19 @@ impl<'d, const D: usize> Simulation<'d, D> {
             step: state_step,
             dt: self.dt,
         };
-        let attraction_sums =
-            self.physics
-                .attraction_sums(&self.particles, &self.neighbors, &self.row_blocks, &self.pair_once);
+        self.physics.attraction_sums(
+            &self.particles,
+            &self.neighbors,
+            &self.row_blocks,
+            &self.pair_once,
+            &mut self.attraction_sums,
+        );
         let t5a = Instant::now();
         self.physics.force_pass(
             &mut self.particles,
             &self.neighbors,
             &self.row_blocks,
-            &attraction_sums,
+            &self.attraction_sums,
             noise_clock,
         );
         let t6 = Instant::now();

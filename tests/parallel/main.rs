@@ -340,7 +340,8 @@ fn excluded_particles_that_change_rank_keep_the_contract() {
 
 /// A state that goes bad on some rank stops every rank at the same step with
 /// the same message (the failing particle with the lowest id), exit 3, and
-/// the last good state they write together is the serial one.
+/// the last good state they write together is the serial one; so does a
+/// rank with threads.
 #[test]
 fn a_failure_on_one_rank_stops_all_with_the_serial_message() {
     let dir = scratch("failure");
@@ -365,6 +366,19 @@ fn a_failure_on_one_rank_stops_all_with_the_serial_message() {
         assert_eq!(line, expected, "{ranks} ranks");
         assert_identical(&serial, &out, &format!("failure, 1 vs {ranks} ranks"));
     }
+    // Threads check their row blocks apart (`close_step`'s scan): the same
+    // particle, message and last good state.
+    let out = dir.join("n1-t3");
+    let line = error_line(&run_expecting(
+        1,
+        &scene("formation.toml"),
+        &sets,
+        &out,
+        &["--threads", "3"],
+        3,
+    ));
+    assert_eq!(line, expected, "1 rank x 3 threads");
+    assert_identical(&serial, &out, "failure, 1 thread vs 3");
 }
 
 /// Threads inside a rank (src/threads.rs) keep the contract: `--threads` 2

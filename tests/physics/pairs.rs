@@ -197,8 +197,9 @@ fn attraction_sums_match_the_contract<const D: usize>(seed: u64) {
                 let nl = neighbors::build(&p, &cutoffs, &origin, threads);
                 let blocks = RowBlocks::balanced(threads, p.n_owned, |i| nl.row_len(i) as u64);
                 let plan = PairOncePlan::new(&nl, &blocks);
-                let energy = Attraction::row_sums::<D, true>(&long, &nl, &plan, &blocks, &p);
-                let isothermal = Attraction::row_sums::<D, false>(&long, &nl, &plan, &blocks, &p);
+                let (mut energy, mut isothermal) = (Vec::new(), Vec::new());
+                Attraction::row_sums::<D, true>(&long, &nl, &plan, &blocks, &p, &mut energy);
+                Attraction::row_sums::<D, false>(&long, &nl, &plan, &blocks, &p, &mut isothermal);
                 let mut pairs = 0;
                 for i in 0..p.n_owned {
                     if p.kind[i] != Kind::Fluid {
