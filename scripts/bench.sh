@@ -22,6 +22,13 @@
 #   CASES="2d-40k" scripts/bench.sh  a subset (names as in the table)
 #   BASE=6ee5efe~1 scripts/bench.sh  also the per-core speed-up over that commit
 #   BASE=REV BASE_BIN=path scripts/bench.sh   the same with REV's binary already built
+#   PAIRS=16 scripts/bench.sh        interleaved pairs for the threads-against-ranks targets
+#
+# The targets "1 rank x 2 threads within 5 % of 2 ranks" (2d-40k, 3d-50k)
+# are judged by PAIRS (default 12) extra runs of each, back to back in ABBA
+# order (scripts/ab-pairs.sh): on this shared machine a run's time swings by
+# 20-60 % over minutes, and the per-repeat ratios of the table's rotated
+# order (other runs in between) spread by 30 %, too wide for a 5 % target.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 write=0
@@ -151,9 +158,28 @@ for case in "${all_cases[@]}"; do
   done
 done
 
-python3 - "$logs" "$write" "$repeats" "$base_rev" <<'PY'
+# The threads-against-ranks targets in interleaved pairs (the header says why).
+pairs="${PAIRS:-12}"
+pair_log="$work/pairs.txt"
+: > "$pair_log"
+for case in "${all_cases[@]}"; do
+  read -r name scene steps rank_list overrides <<< "$case"
+  [[ " $selected " == *" $name "* && ",$rank_list," == *",1x2,"* && ",$rank_list," == *",2,"* ]] || continue
+  (( pairs > 0 )) || continue
+  echo "running $name: $pairs interleaved pairs of 1 x 2 and 2 x 1" >&2
+  sets=(--set "run.steps=$steps")
+  for o in $overrides; do sets+=(--set "$o"); done
+  SCENE="$scene" scripts/ab-pairs.sh "$pairs" "1 $bin 2" "2 $bin 1" "${sets[@]}" | sed "s/^/$name /" >> "$pair_log"
+done
+
+python3 - "$logs" "$write" "$repeats" "$base_rev" "$pair_log" <<'PY'
 import re, statistics, sys, datetime, subprocess
 logs, write, repeats, base_rev = sys.argv[1], sys.argv[2] == "1", sys.argv[3], sys.argv[4]
+# name k seconds(1 x 2) seconds(2 x 1) difference: the interleaved pairs.
+pair_runs = {}
+for line in open(sys.argv[5]):
+    name, _, threads, ranks, _ = line.split()
+    pair_runs.setdefault(name, []).append(float(threads) / float(ranks))
 runs = {}
 key = None
 for line in open(logs):
@@ -279,9 +305,17 @@ if ("3d-50k", "base") in runs and ("3d-50k", "1") in runs:
 for name in ("3d-50k", "2d-40k"):
     if (name, "1x2") in runs and (name, "2") in runs:
         r, lo, hi, of_medians = paired((name, "1x2"), (name, "2"))
-        targets.append(f"| {name}: 1 rank x 2 threads within 5 % of 2 ranks | step time {100 * (r - 1):+.1f} % "
-                       f"(repeats {100 * (lo - 1):+.1f} to {100 * (hi - 1):+.1f} %; ratio of medians {100 * (of_medians - 1):+.1f} %) "
-                       f"| {verdict(r <= 1.05)} |")
+        in_table = (f"in the table's repeats {100 * (r - 1):+.1f} % (repeats {100 * (lo - 1):+.1f} to "
+                    f"{100 * (hi - 1):+.1f} %; ratio of medians {100 * (of_medians - 1):+.1f} %)")
+        ratios = pair_runs.get(name)
+        if ratios:
+            p = statistics.median(ratios)
+            targets.append(f"| {name}: 1 rank x 2 threads within 5 % of 2 ranks | step time {100 * (p - 1):+.1f} % "
+                           f"over {len(ratios)} interleaved pairs ({100 * (min(ratios) - 1):+.1f} to "
+                           f"{100 * (max(ratios) - 1):+.1f} %); {in_table} | {verdict(p <= 1.05)} |")
+        else:
+            targets.append(f"| {name}: 1 rank x 2 threads within 5 % of 2 ranks | step time {in_table} "
+                           f"| {verdict(r <= 1.05)} |")
 if ("3d-1m", "2") in runs:
     t = startup(("3d-1m", "2"))
     targets.append(f"| 3D 1M ball starts within 60 s on 2 ranks | {t:.1f} s | {verdict(t <= 60)} |")
@@ -296,7 +330,10 @@ if write:
     path = "docs/performance.md"
     text = open(path).read()
     begin, end = "<!-- bench:begin -->", "<!-- bench:end -->"
-    stamp = f"Measured {datetime.date.today()} at commit {commit} by `scripts/bench.sh --write`, median of {repeats} runs per row.\n\n"
+    stamp = f"Measured {datetime.date.today()} at commit {commit} by `scripts/bench.sh --write`, median of {repeats} runs per row"
+    if pair_runs:
+        stamp += f"; the threads-against-ranks targets also from {max(map(len, pair_runs.values()))} interleaved pairs"
+    stamp += ".\n\n"
     new = begin + "\n" + stamp + table + "\n" + end
     if begin in text:
         text = text[: text.index(begin)] + new + text[text.index(end) + len(end):]
