@@ -8,6 +8,8 @@
 #   scripts/compare-binaries.sh OLD_BIN NEW_BIN [OUT_ROOT]
 #   RANKS_OLD=1 RANKS_NEW=2 ...      rank counts (default 1 and 2: the new
 #                                    binary's runs also check rank independence)
+#   THREADS_NEW=3 ...                threads per rank of the new binary's runs
+#                                    (default 1: the option is left out)
 #   CASES="formation impact" ...     a subset (names below)
 #   REUSE=1 ...                      keep finished runs (resumable)
 #
@@ -39,8 +41,11 @@ all_cases=(
   "restart input/formation.toml --set checkpoint.every_steps=2500 --set run.steps=8000 --restart ROOT/ckpt/checkpoint.h5"
 )
 
-run_all() { # BIN DIR RANKS
-  local bin=$1 dir=$2 ranks=$3 c name scene rest start
+run_all() { # BIN DIR RANKS [THREADS]
+  local bin=$1 dir=$2 ranks=$3 threads=${4:-1} c name scene rest start
+  local thread_args=()
+  # Only when asked: a binary from before --threads existed refuses it.
+  [[ "$threads" != 1 ]] && thread_args=(--threads "$threads")
   mkdir -p "$dir"
   for c in "${all_cases[@]}"; do
     read -r name scene rest <<< "$c"
@@ -50,8 +55,8 @@ run_all() { # BIN DIR RANKS
     rm -rf "${dir:?}/$name"
     start=$(date +%s)
     # shellcheck disable=SC2086
-    RUST_LOG=info "${mpirun[@]}" -n "$ranks" "$bin" $scene $rest --output "$dir/$name" > "$dir/$name.log" 2>&1
-    echo "$name: exit $?, $(( $(date +%s) - start )) s ($ranks rank(s), $bin)"
+    RUST_LOG=info "${mpirun[@]}" -n "$ranks" "$bin" $scene $rest "${thread_args[@]}" --output "$dir/$name" > "$dir/$name.log" 2>&1
+    echo "$name: exit $?, $(( $(date +%s) - start )) s ($ranks rank(s) x $threads thread(s), $bin)"
     touch "$dir/$name.done"
   done
 }
@@ -74,8 +79,9 @@ same_case() { # NAME: 0 when identical
     if [[ $f == *.h5 ]]; then
       h5diff -q "$a/$f" "$b/$f" > /dev/null 2>&1 || { echo "$c/$f: h5diff finds differences"; fails=$((fails + 1)); }
     elif [[ $f == ./scene.toml ]]; then
-      # It records the output directory, which differs.
-      cmp -s <(sed "s#$a##g" "$a/$f") <(sed "s#$b##g" "$b/$f") || { echo "$c/$f differs"; fails=$((fails + 1)); }
+      # It records the output directory, which differs, and the threads (THREADS_NEW).
+      cmp -s <(sed "s#$a##g; /^threads = /d" "$a/$f") <(sed "s#$b##g; /^threads = /d" "$b/$f") ||
+        { echo "$c/$f differs"; fails=$((fails + 1)); }
     else
       cmp -s "$a/$f" "$b/$f" || { echo "$c/$f differs"; fails=$((fails + 1)); }
     fi
@@ -85,7 +91,7 @@ same_case() { # NAME: 0 when identical
 }
 
 run_all "$old" "$root/old" "$ranks_old"
-run_all "$new" "$root/new" "$ranks_new"
+run_all "$new" "$root/new" "$ranks_new" "${THREADS_NEW:-1}"
 bad=0
 for c in "${all_cases[@]}"; do
   name=${c%% *}

@@ -205,6 +205,62 @@ pub fn write_blocks<C: RowColumns>(blocks: &RowBlocks, columns: C, work: impl Fn
     }
 }
 
+/// A chunk of `write_chunks`: its rows and their part of the columns,
+/// until a thread takes it.
+type Chunk<C> = Mutex<Option<(Range<usize>, C)>>;
+
+/// How many pieces `write_chunks` cuts each block into.
+const CHUNKS_PER_BLOCK: usize = 16;
+
+/// `work(rows, part)` over the rows of `blocks` in chunks, as `write_blocks`
+/// but balanced as the threads go: each block is cut into
+/// `CHUNKS_PER_BLOCK` chunks of consecutive rows, thread k takes the chunks
+/// of block k in order, and a thread that has finished its own block takes
+/// the chunks still left in the others'. Which thread computes a row does
+/// not change the row (each is computed whole, in list order), so the bits
+/// are those of any other cut; only the wall-clock changes. Why: the blocks
+/// are balanced by neighbour counts, but a pass's cost per entry differs
+/// from row to row, and on a shared machine one core can run 30 % slower
+/// than the other for seconds (a temporary timer saw the calling thread
+/// wait up to 40 % of its block time for the worker's): fixed blocks then
+/// wait for the slowest, where chunks are taken over by the faster thread.
+pub fn write_chunks<C: RowColumns>(blocks: &RowBlocks, columns: C, work: impl Fn(Range<usize>, C) + Sync) {
+    if blocks.threads() <= 1 {
+        return write_blocks(blocks, columns, work);
+    }
+    // The chunks of every block, in row order, each with its part.
+    let mut chunks: Vec<Vec<Chunk<C>>> = Vec::with_capacity(blocks.threads());
+    let (mut rest, mut at) = (columns, 0);
+    for b in blocks.blocks() {
+        let mut of_block = Vec::with_capacity(CHUNKS_PER_BLOCK);
+        for c in 0..CHUNKS_PER_BLOCK {
+            let end = b.start + b.len() * (c + 1) / CHUNKS_PER_BLOCK;
+            let (part, tail) = rest.split_rows(end - at);
+            of_block.push(Mutex::new(Some((at..end, part))));
+            (rest, at) = (tail, end);
+        }
+        chunks.push(of_block);
+    }
+    // The next chunk to take of each block.
+    let next: Vec<AtomicUsize> = chunks.iter().map(|_| AtomicUsize::new(0)).collect();
+    let jobs = blocks.threads();
+    on_crew(jobs, &|k| {
+        // Own block first, then the others', each from where it stands.
+        for b in (0..jobs).map(|d| (k + d) % jobs) {
+            loop {
+                let c = next[b].fetch_add(1, Ordering::Relaxed);
+                let Some(chunk) = chunks[b].get(c) else { break };
+                let (rows, part) = chunk
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .take()
+                    .expect("each chunk is taken once");
+                work(rows, part);
+            }
+        }
+    });
+}
+
 /// How long a worker keeps polling for the next job before it sleeps. The
 /// gaps between the passes of a step are well under this; a pause for
 /// output, or the end of a run, puts the workers to sleep.
@@ -515,6 +571,46 @@ mod tests {
             ids.sort();
             ids.dedup();
             assert_eq!(ids.len(), threads, "one thread per block");
+        }
+    }
+
+    /// Chunks cover every row once, at its index, on any thread count, also
+    /// when a block has fewer rows than chunks; a slow block's chunks are
+    /// taken over by the other threads.
+    #[test]
+    fn write_chunks_writes_every_row_once_and_shares_a_slow_block() {
+        for (n, threads) in [(777, 1), (777, 2), (777, 3), (5, 2), (40, 4)] {
+            let blocks = RowBlocks::balanced(threads, n, |_| 1);
+            let mut rows_seen = vec![0u32; n];
+            let mut unused: Vec<f64> = Vec::new();
+            let workers = Mutex::new(Vec::new());
+            write_chunks(&blocks, (&mut rows_seen[..], &mut unused[..]), |rows, (out, empty)| {
+                assert_eq!(out.len(), rows.len());
+                assert!(empty.is_empty());
+                // Block 0's first chunk is slow: the others take its later chunks.
+                if rows.start == 0 && threads > 1 {
+                    std::thread::sleep(Duration::from_millis(100));
+                }
+                workers
+                    .lock()
+                    .unwrap()
+                    .push((rows.start, format!("{:?}", std::thread::current().id())));
+                for (slot, i) in out.iter_mut().zip(rows) {
+                    *slot += 1 + i as u32;
+                }
+            });
+            let expected: Vec<u32> = (0..n as u32).map(|i| i + 1).collect();
+            assert_eq!(rows_seen, expected, "{n} rows, {threads} threads");
+            if threads > 1 && n >= CHUNKS_PER_BLOCK * threads {
+                let workers = workers.into_inner().unwrap();
+                let first = &workers.iter().find(|(start, _)| *start == 0).unwrap().1;
+                let block0 = blocks.blocks()[0].clone();
+                let helped = workers.iter().any(|(start, id)| block0.contains(start) && id != first);
+                assert!(
+                    helped,
+                    "{n} rows, {threads} threads: no thread helped the slow block: {workers:?}"
+                );
+            }
         }
     }
 

@@ -27,7 +27,7 @@ use crate::kernel::Kernel;
 use crate::neighbors::{Cutoffs, NeighborList, PairOncePlan};
 use crate::particles::{Field, Kind, Particles};
 use crate::scene::schema::{CaloricDensityChoice, Scene, WallShape};
-use crate::threads::{map_rows, write_blocks, RowBlocks};
+use crate::threads::{map_rows, write_chunks, RowBlocks};
 use anti_clumping::AntiClumping;
 use artificial_viscosity::ArtificialViscosity;
 use attraction::Attraction;
@@ -228,7 +228,7 @@ impl<const D: usize> Physics<D> {
         // Each block writes its rows in place (columns.rs says why).
         let mut columns = DensityColumns::take_from(p);
         let read: &Particles<D> = p;
-        write_blocks(blocks, columns.rows(read.n_owned), |rows, mut part| {
+        write_chunks(blocks, columns.rows(read.n_owned), |rows, mut part| {
             for (k, i) in rows.enumerate() {
                 if read.kind[i] == Kind::Fluid {
                     let row = self.density_row(read, nl, i, uniform_mass, part.internal_energy(k));
@@ -399,7 +399,7 @@ impl<const D: usize> Physics<D> {
             let rho = read.density[i];
             q * (-cond.kappa / (rho * rho))
         };
-        write_blocks(blocks, &mut column[..read.n_owned], |rows, part| {
+        write_chunks(blocks, &mut column[..read.n_owned], |rows, part| {
             for (k, i) in rows.enumerate() {
                 if read.kind[i] == Kind::Fluid {
                     part[k] = row(i);
@@ -462,7 +462,7 @@ impl<const D: usize> Physics<D> {
         let mut columns = ForceColumns::take_from(p);
         let read: &Particles<D> = p;
         let energy_mode = self.energy_mode();
-        write_blocks(blocks, columns.rows(read.n_owned), |rows, (acc, du)| {
+        write_chunks(blocks, columns.rows(read.n_owned), |rows, (acc, du)| {
             for (k, i) in rows.enumerate() {
                 (acc[k], du[k]) = if energy_mode {
                     self.force_row::<true>(read, nl, i, clock, uniform_mass, attraction_sums)

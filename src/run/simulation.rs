@@ -392,12 +392,9 @@ impl<'d, const D: usize> Simulation<'d, D> {
     /// keeps ranks from waiting on each other.
     pub fn close_step(&mut self, first: bool) {
         let scan = self.scan_owned();
-        // NaN positions count as "moved": rebuild, and the state check reports them.
-        let mut moved = if scan.moved2.is_nan() {
-            f64::INFINITY
-        } else {
-            scan.moved2.sqrt()
-        };
+        // A NaN position does not count here (`max` passes over NaN): the
+        // state check stops the run for it, so the next step never comes.
+        let mut moved = scan.moved2.sqrt();
         self.failure = scan.failure;
         // Excluding a particle changes the lists: every rank rebuilds next.
         let excluded = if self.limits.exclude_escaped {
