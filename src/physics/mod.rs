@@ -27,7 +27,7 @@ use crate::kernel::Kernel;
 use crate::neighbors::{Cutoffs, NeighborList, PairOncePlan};
 use crate::particles::{Field, Kind, Particles};
 use crate::scene::schema::{CaloricDensityChoice, Scene, WallShape};
-use crate::threads::{map_rows, write_chunks, RowBlocks};
+use crate::threads::{write_chunks, RowBlocks};
 use anti_clumping::AntiClumping;
 use artificial_viscosity::ArtificialViscosity;
 use attraction::Attraction;
@@ -225,7 +225,8 @@ impl<const D: usize> Physics<D> {
     pub fn density_pass(&self, p: &mut Particles<D>, nl: &NeighborList, blocks: &RowBlocks) {
         assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
         let uniform_mass = p.uniform_mass();
-        // Each block writes its rows in place (columns.rs says why).
+        // Each chunk of rows is written in place by the thread that takes it
+        // (columns.rs, `write_chunks` say why).
         let mut columns = DensityColumns::take_from(p);
         let read: &Particles<D> = p;
         write_chunks(blocks, columns.rows(read.n_owned), |rows, mut part| {
@@ -353,18 +354,19 @@ impl<const D: usize> Physics<D> {
         shift: &mut Vec<SVector<f64, D>>,
     ) {
         shift.clear();
-        let Some(shifting) = &self.shifting else {
-            shift.resize(p.n_owned, SVector::zeros());
-            return;
-        };
+        shift.resize(p.n_owned, SVector::zeros());
+        let Some(shifting) = &self.shifting else { return };
         assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
         let h = self.short.h;
-        *shift = map_rows(blocks, |i| {
-            if p.kind[i] != Kind::Fluid {
-                return SVector::zeros();
+        // Into the buffer the run keeps, each chunk its own rows (columns.rs);
+        // wall and excluded rows keep their zero.
+        write_chunks(blocks, &mut shift[..], |rows, part| {
+            for (k, i) in rows.enumerate() {
+                if p.kind[i] == Kind::Fluid {
+                    let (c, grad_c) = self.concentration(p, nl, i);
+                    part[k] = shifting.shift(h, c, &grad_c);
+                }
             }
-            let (c, grad_c) = self.concentration(p, nl, i);
-            shifting.shift(h, c, &grad_c)
         });
     }
 
@@ -373,7 +375,8 @@ impl<const D: usize> Physics<D> {
         assert_eq!(blocks.rows(), p.n_owned, "row blocks of another neighbour list");
         let Some(cond) = &self.conduction else { return };
         let h2 = self.short.h * self.short.h;
-        // Each block writes its rows in place (columns.rs says why).
+        // Each chunk of rows is written in place by the thread that takes it
+        // (columns.rs, `write_chunks` say why).
         let mut column = std::mem::take(&mut p.heat_flux_over_rho2);
         let read: &Particles<D> = p;
         let row = |i: usize| {
@@ -458,7 +461,8 @@ impl<const D: usize> Physics<D> {
         if self.attraction.is_some() {
             assert_eq!(attraction_sums.len(), p.n_owned, "attraction sums of another list");
         }
-        // Each block writes its rows in place (columns.rs says why).
+        // Each chunk of rows is written in place by the thread that takes it
+        // (columns.rs, `write_chunks` say why).
         let mut columns = ForceColumns::take_from(p);
         let read: &Particles<D> = p;
         let energy_mode = self.energy_mode();
@@ -545,7 +549,7 @@ impl<const D: usize> Physics<D> {
 }
 
 /// What pass 1 computes for one owned fluid particle.
-pub struct DensityRow<const D: usize> {
+struct DensityRow<const D: usize> {
     density: f64,
     /// rhoL, when rho* = rhoL needs it.
     density_long: Option<f64>,
