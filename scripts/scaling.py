@@ -355,7 +355,7 @@ def report(root, doc_path, fig_path, seconds, reuse):
       " one rank once, and a pair across two thread blocks of a rank by both blocks (`PairOncePlan`). The model"
       " needs the pairs across faces for the attraction's terms: for every ghost copy, its entries times the"
       " share of its neighbours inside the receiving rank's box, the neighbours taken as spread uniformly in the"
-      " ball of the list radius (`decompose::BallShares`); for T threads, the rank's blocks taken as slabs across"
+      " ball of the list radius (`decompose::NeighbourShares`); for T threads, the rank's blocks taken as slabs across"
       " z balanced by work, each row's entries times the share of its neighbours above its block"
       " (`decompose::block_cross_share`). Against exact counts of the same particles (pairs across ranks, each"
       " counted once per side; the blocks' extra terms for 2 blocks of the busiest slab, over its terms on one"

@@ -16,8 +16,10 @@ use dropmpi::scene;
 use std::io::Write;
 use std::path::PathBuf;
 
-/// The most cores `check --cores` advises on: the model's loads hold a
-/// count per pair of ranks (`scaling::decompose::loads`), 134 MB at 4096.
+/// The most cores `check --cores` advises on: the advice prices every
+/// split and grid of the cores, and on the thinnest plain slabs each of its
+/// points is a ghost on hundreds of ranks (`scaling::decompose::loads`), so
+/// its time grows with the cores (about half a minute at 4096).
 const MAX_CORES: usize = 4096;
 
 const USAGE: &str = "usage: dropmpi SCENE.toml [--set key.path=value]... [--output DIR] [--restart CHECKPOINT] [--threads N]\n       dropmpi check SCENE.toml [--set key.path=value]... [--cores C]\n       dropmpi verify SNAPSHOT_OR_CHECKPOINT.h5...\n       dropmpi analyse OUT_DIR [--json] [--particles] [--rest-speed V]";
@@ -341,12 +343,18 @@ fn main() {
     let code = {
         // Funneled: a rank's threads (`--threads`) compute, only the main
         // thread calls MPI (src/threads.rs).
-        let Some((universe, _level)) = mpi::initialize_with_threading(mpi::Threading::Funneled) else {
+        let Some((universe, level)) = mpi::initialize_with_threading(mpi::Threading::Funneled) else {
             eprintln!("error: MPI could not be initialised");
             std::process::exit(1);
         };
         let domain = Domain::new(universe.world());
         init_logger(domain.rank);
+        if level < mpi::Threading::Funneled {
+            log::warn!(
+                "this MPI library grants {level:?} threading, not Funneled: a run with more than one thread per \
+                 rank (--threads) is outside what it supports; use --threads 1 or an MPI built with threads"
+            );
+        }
         run_main(&domain, &raw)
         // The universe is dropped here: MPI_Finalize before exit.
     };

@@ -112,12 +112,6 @@ impl NeighborList {
         &self.fluid[self.segment[i] as usize][self.start[i] as usize..self.end[i] as usize]
     }
 
-    /// The fluid neighbours after the short ones (h <= r < H when built).
-    #[inline]
-    pub fn long_only(&self, i: usize) -> &[u32] {
-        &self.fluid[self.segment[i] as usize][self.short_end[i] as usize..self.end[i] as usize]
-    }
-
     /// The neighbours of row i above it in the canonical order: those of
     /// its short part, then those of its long part, each in list order.
     #[inline]

@@ -80,52 +80,6 @@ impl RowBlocks {
     }
 }
 
-/// `row(i)` for every row of `blocks`, in row order: block k on thread k
-/// (block 0 on the calling thread). A panic in a thread is raised again here.
-pub fn map_rows<T: Send>(blocks: &RowBlocks, row: impl Fn(usize) -> T + Sync) -> Vec<T> {
-    let n = blocks.rows();
-    if blocks.threads() == 1 {
-        return (0..n).map(row).collect();
-    }
-    // Each thread writes its block's rows straight into the result: no
-    // per-block vectors to concatenate (a copy of every row of every pass).
-    let mut out: Vec<T> = Vec::with_capacity(n);
-    let slots = RowSlots(out.spare_capacity_mut().as_mut_ptr());
-    let row = &row;
-    on_crew(blocks.threads(), &|k| {
-        let rows = blocks.blocks()[k].clone();
-        // SAFETY: the blocks partition 0..n (`RowBlocks`) and block k is
-        // written by job k alone, so no two threads touch one slot.
-        let slots = unsafe { std::slice::from_raw_parts_mut(slots.at(rows.start), rows.len()) };
-        fill_rows(rows, slots, row);
-    });
-    // SAFETY: every block's slots were written above (a panic never gets here).
-    unsafe { out.set_len(n) };
-    out
-}
-
-/// The uninitialised slots of `map_rows`'s result, shared by its jobs.
-struct RowSlots<T>(*mut std::mem::MaybeUninit<T>);
-
-// SAFETY: the jobs write disjoint ranges of slots (see `map_rows`).
-unsafe impl<T: Send> Sync for RowSlots<T> {}
-
-impl<T> RowSlots<T> {
-    /// The slot of row `i` (`i` at most the capacity the pointer came from).
-    fn at(&self, i: usize) -> *mut std::mem::MaybeUninit<T> {
-        // SAFETY: `map_rows` reserved n slots and i <= n.
-        unsafe { self.0.add(i) }
-    }
-}
-
-/// `row(i)` into the slots of block `rows`.
-fn fill_rows<T>(rows: Range<usize>, slots: &mut [std::mem::MaybeUninit<T>], row: &impl Fn(usize) -> T) {
-    debug_assert_eq!(rows.len(), slots.len());
-    for (slot, i) in slots.iter_mut().zip(rows) {
-        slot.write(row(i));
-    }
-}
-
 /// `work(block)` for every block, each on its own thread (block 0 on the
 /// calling thread); the results in block order.
 pub fn map_blocks<T: Send>(blocks: &RowBlocks, work: impl Fn(Range<usize>) -> T + Sync) -> Vec<T> {
@@ -459,6 +413,14 @@ mod tests {
         assert_eq!(next, n, "{blocks:?}");
     }
 
+    /// A block's rows, panicking with "row i" at the first of `rows` in it.
+    fn panic_at(block: Range<usize>, rows: &[usize]) -> Range<usize> {
+        if let Some(i) = rows.iter().find(|&&i| block.contains(&i)) {
+            panic!("row {i}");
+        }
+        block
+    }
+
     #[test]
     fn balanced_blocks_split_the_cost_evenly() {
         // Rows of cost 0..1000: the total is front-light, so the first
@@ -490,12 +452,12 @@ mod tests {
     #[test]
     fn a_panic_in_a_worker_is_raised_and_the_crew_goes_on() {
         let blocks = RowBlocks::balanced(3, 300, |_| 1);
-        let caught = std::panic::catch_unwind(|| map_rows(&blocks, |i| if i == 250 { panic!("row {i}") } else { i }));
+        let caught = std::panic::catch_unwind(|| map_blocks(&blocks, |b| panic_at(b, &[250])));
         let message = caught.expect_err("the panic of row 250 is raised");
         assert_eq!(message.downcast_ref::<String>().map(String::as_str), Some("row 250"));
         // Block 0's panic too (the calling thread's own block).
-        assert!(std::panic::catch_unwind(|| map_rows(&blocks, |i| if i == 0 { panic!("row 0") } else { i })).is_err());
-        assert_eq!(map_rows(&blocks, |i| i), (0..300).collect::<Vec<_>>());
+        assert!(std::panic::catch_unwind(|| map_blocks(&blocks, |b| panic_at(b, &[0]))).is_err());
+        assert_eq!(map_blocks(&blocks, |b| panic_at(b, &[])), blocks.blocks());
     }
 
     /// When the calling thread's block and a worker's both panic, the
@@ -504,11 +466,10 @@ mod tests {
     #[test]
     fn two_panics_in_one_pass_leave_nothing_for_the_next() {
         let blocks = RowBlocks::balanced(2, 100, |_| 1);
-        let caught =
-            std::panic::catch_unwind(|| map_rows(&blocks, |i| if i == 0 || i == 99 { panic!("row {i}") } else { i }));
+        let caught = std::panic::catch_unwind(|| map_blocks(&blocks, |b| panic_at(b, &[0, 99])));
         let message = caught.expect_err("a panic is raised");
         assert_eq!(message.downcast_ref::<String>().map(String::as_str), Some("row 0"));
-        assert_eq!(map_rows(&blocks, |i| i), (0..100).collect::<Vec<_>>());
+        assert_eq!(map_blocks(&blocks, |b| panic_at(b, &[])), blocks.blocks());
     }
 
     /// Many passes in a row on the kept crew, alternating the thread count
@@ -520,8 +481,8 @@ mod tests {
         for pass in 0..100usize {
             let threads = 1 + pass % 5;
             let blocks = RowBlocks::balanced(threads, n, |_| 1);
-            let rows = map_rows(&blocks, |i| i * pass);
-            assert!(rows.iter().enumerate().all(|(i, &r)| r == i * pass), "pass {pass}");
+            let sums = map_blocks(&blocks, |b| b.map(|i| i * pass).sum::<usize>());
+            assert_eq!(sums.iter().sum::<usize>(), pass * n * (n - 1) / 2, "pass {pass}");
             let owners = map_blocks(&blocks, |b| (b.clone(), std::thread::current().id()));
             assert_eq!(
                 owners.iter().map(|(b, _)| b.clone()).collect::<Vec<_>>(),
@@ -539,8 +500,15 @@ mod tests {
     fn a_nested_pass_runs_in_the_calling_block() {
         let outer = RowBlocks::balanced(2, 4, |_| 1);
         let inner = RowBlocks::balanced(3, 50, |_| 1);
-        let sums = map_rows(&outer, |k| map_rows(&inner, |i| i * k).iter().sum::<usize>());
-        assert_eq!(sums, (0..4).map(|k| k * 49 * 50 / 2).collect::<Vec<_>>());
+        let sums = map_blocks(&outer, |rows| {
+            rows.map(|k| {
+                map_blocks(&inner, |b| b.map(|i| i * k).sum::<usize>())
+                    .iter()
+                    .sum::<usize>()
+            })
+            .collect::<Vec<_>>()
+        });
+        assert_eq!(sums.concat(), (0..4).map(|k| k * 49 * 50 / 2).collect::<Vec<_>>());
     }
 
     /// Each block writes its own rows in place: every row once, at its
@@ -615,14 +583,14 @@ mod tests {
     }
 
     #[test]
-    fn map_rows_keeps_row_order_on_any_thread_count() {
+    fn map_blocks_keeps_block_order_on_any_thread_count() {
         let n = 777;
         let serial: Vec<u64> = (0..n as u64).map(|i| i * i).collect();
         for threads in 1..=5 {
             let blocks = RowBlocks::balanced(threads, n, |i| (i % 7) as u64);
             assert_eq!(blocks.threads(), threads);
-            let rows = map_rows(&blocks, |i| (i * i) as u64);
-            assert_eq!(rows, serial, "{threads} threads");
+            let rows = map_blocks(&blocks, |b| b.map(|i| (i * i) as u64).collect::<Vec<_>>());
+            assert_eq!(rows.concat(), serial, "{threads} threads");
             let sums = map_blocks(&blocks, |b| b.sum::<usize>());
             assert_eq!(sums.iter().sum::<usize>(), n * (n - 1) / 2, "{threads} threads");
         }

@@ -15,7 +15,7 @@ use dropmpi::physics::Physics;
 use dropmpi::scaling::cost::{predict, Costs, Traffic};
 use dropmpi::scaling::counts::PointCells;
 use dropmpi::scaling::decompose::{
-    balanced_slabs, block_cross_share, loads, thread_imbalance, Loads, Partition, SlabGrid,
+    balanced_slabs, block_cross_share, loads, thread_imbalance, Loads, Neighbourhood, Partition, SlabGrid,
 };
 use dropmpi::scaling::lattice::{Parents, Scaling};
 use dropmpi::scaling::{children_work, Counting, ListRadii, ScaledCloud};
@@ -240,7 +240,7 @@ fn model(raw: &[String]) -> Result<(), String> {
             }
             for (name, shape, partition) in &decompositions {
                 let t0 = Instant::now();
-                let l: Loads = loads(&cloud, partition.as_ref(), run.halo_width);
+                let l: Loads = loads(&cloud, partition.as_ref(), run.halo_width, Neighbourhood::Ball);
                 let s = Summary { ranks: &l.ranks };
                 let owned = s.sum(|r| r.owned);
                 let ghosts = s.sum(|r| r.ghosts_in);
@@ -373,20 +373,20 @@ fn work_check(raw: &[String]) -> Result<(), String> {
                 };
                 // Each work's own faces, as the solver would balance it.
                 let slabs = balanced_slabs(&cloud, 0, ranks, run.halo_width);
-                let l = loads(&cloud, &slabs, run.halo_width);
+                let l = loads(&cloud, &slabs, run.halo_width, Neighbourhood::Ball);
                 let work: Vec<u64> = l.ranks.iter().map(|r| r.work).collect();
                 dropmpi::domain::slabs::imbalance(&work)
             };
             // The attraction's pairs across ranks, from the exact work: the
-            // model's estimate (`BallShares`) against the count.
+            // model's estimate (`NeighbourShares`) against the count.
             let slabs = balanced_slabs(&exact_cloud, 0, ranks, run.halo_width);
-            let l = loads(&exact_cloud, &slabs, run.halo_width);
+            let l = loads(&exact_cloud, &slabs, run.halo_width, Neighbourhood::Ball);
             let slab_estimate: u64 = l.ranks.iter().map(|r| r.ghost_pairs).sum();
             let slab_exact = pairs_apart(&|q: &[f64; 3]| slabs.owner(q[0]));
             // The solver's own choice for `decomposition.slabs_per_column = 0`.
             let shape = grid_shape(ranks, 0).expect("0 fits any rank count");
             let grid = SlabGrid::balanced(&exact_cloud, [0, 2], shape, run.halo_width);
-            let grid_estimate: u64 = loads(&exact_cloud, &grid, run.halo_width)
+            let grid_estimate: u64 = loads(&exact_cloud, &grid, run.halo_width, Neighbourhood::Ball)
                 .ranks
                 .iter()
                 .map(|r| r.ghost_pairs)

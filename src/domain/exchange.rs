@@ -145,14 +145,27 @@ pub fn plan_by<P, I: IntoIterator<Item = usize>>(
     ranks_within: impl Fn(&P) -> I,
 ) -> Vec<Vec<u32>> {
     let mut send = vec![Vec::new(); ranks];
+    for_each_send(me, points, ranks_within, |r, i| send[r].push(i));
+    send
+}
+
+/// The sends of `plan_by` one at a time, `send(rank, i)`, by point index,
+/// then in the order of `ranks_within`: for a caller that keeps only the
+/// ranks that receive something (the scaling model at thousands of ranks,
+/// where one list per rank per sender is a count of ranks squared).
+pub fn for_each_send<P, I: IntoIterator<Item = usize>>(
+    me: usize,
+    points: &[P],
+    ranks_within: impl Fn(&P) -> I,
+    mut send: impl FnMut(usize, u32),
+) {
     for (i, p) in points.iter().enumerate() {
         for r in ranks_within(p) {
             if r != me {
-                send[r].push(i as u32);
+                send(r, i as u32);
             }
         }
     }
-    send
 }
 
 impl Decomposition {

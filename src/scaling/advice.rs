@@ -26,7 +26,7 @@
 //! and extended by Amdahl's law).
 
 use super::cost::{predict, Costs, Prediction, Traffic};
-use super::decompose::{loads, RankLoad, SlabGrid};
+use super::decompose::{loads, Neighbourhood, RankLoad, SlabGrid};
 
 /// The costs `scripts/scaling.sh` measured (it writes this file; the
 /// machine and date are in docs/scaling.md).
@@ -50,6 +50,8 @@ pub struct Spread {
     /// The widths the particles span along the two axes.
     extent: [f64; 2],
     work_per_particle: f64,
+    /// Where a particle's neighbours lie: the scene's ball, or its disc in 2D.
+    neighbourhood: Neighbourhood,
 }
 
 /// The spread is represented by at most this many points: the slabs' faces
@@ -67,7 +69,7 @@ impl Spread {
     /// `particles` spread evenly over `0..extent[0]` x `0..extent[1]` (an
     /// impact's film at its widest filling the domain box). A zero or
     /// unknown extent puts them all at one place along that axis.
-    pub fn even(particles: u64, extent: [f64; 2], work_per_particle: f64) -> Self {
+    pub fn even(particles: u64, extent: [f64; 2], work_per_particle: f64, neighbourhood: Neighbourhood) -> Self {
         let n = (particles as usize).clamp(1, POINTS);
         let extent = extent.map(|e| if e.is_finite() && e > 0.0 { e } else { 0.0 });
         Self {
@@ -80,6 +82,7 @@ impl Spread {
             particles,
             extent,
             work_per_particle,
+            neighbourhood,
         }
     }
 
@@ -88,7 +91,7 @@ impl Spread {
     /// k-th particle of a lattice in storage order would keep every k-th
     /// row of it along the fastest axis, and slabs across that axis would
     /// see a coarser lattice than the solver does).
-    pub fn of_coordinates(coordinates: &[[f64; 2]], work_per_particle: f64) -> Self {
+    pub fn of_coordinates(coordinates: &[[f64; 2]], work_per_particle: f64, neighbourhood: Neighbourhood) -> Self {
         let every = coordinates.len().div_ceil(POINTS).max(1) as u64;
         let kept = |k: usize| ((k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 32).is_multiple_of(every);
         let mut points: Vec<[f64; 2]> = (0..coordinates.len())
@@ -111,6 +114,7 @@ impl Spread {
             particles: coordinates.len() as u64,
             extent: [span(0), span(1)],
             work_per_particle,
+            neighbourhood,
         }
     }
 
@@ -131,8 +135,9 @@ impl Spread {
     /// `shape` = [columns, slabs per column] (`SlabGrid`; [P, 1] is plain
     /// slabs) with ghosts within `halo`, in particles. The points sit in a
     /// 3D cloud with the split axis as x and the second as z, the axes
-    /// `decompose::BallShares` cuts: the pairs with ghosts are each
-    /// ghost's entries times the share of its neighbours in the rank's box.
+    /// `decompose::NeighbourShares` cuts: the pairs with ghosts are each
+    /// ghost's entries times the share of its neighbours in the rank's box
+    /// (in the scene's ball, or in 2D its disc, which lies in that x-z plane).
     fn loads(&self, shape: [usize; 2], halo: f64) -> Vec<RankLoad> {
         let work = self.work_per_particle.round().max(1.0) as u64;
         let cloud: Vec<([f64; 3], u64)> = self.points.iter().map(|&[a, b]| ([a, 0.0, b], work)).collect();
@@ -140,7 +145,7 @@ impl Spread {
         let grid = SlabGrid::balanced(&cloud, [0, 2], shape, halo);
         let particles = |n: u64| (n as f64 * share).round() as u64;
         let entries_per_particle = (self.work_per_particle - 1.0).max(0.0);
-        loads(&cloud, &grid, halo)
+        loads(&cloud, &grid, halo, self.neighbourhood)
             .ranks
             .iter()
             .map(|r| {
@@ -264,7 +269,7 @@ mod tests {
 
     /// A 3D film of about 10M particles over the impact's 345-wide spread.
     fn film() -> Vec<Spread> {
-        vec![Spread::even(8_460_000, [345.0; 2], 790.0)]
+        vec![Spread::even(8_460_000, [345.0; 2], 790.0, Neighbourhood::Ball)]
     }
 
     #[test]
@@ -276,7 +281,7 @@ mod tests {
 
     #[test]
     fn a_spread_keeps_its_count_and_extent_with_fewer_points() {
-        let even = Spread::even(8_460_000, [345.0, 20.0], 790.0);
+        let even = Spread::even(8_460_000, [345.0, 20.0], 790.0, Neighbourhood::Ball);
         assert_eq!(even.points.len(), POINTS);
         assert_eq!(even.particles(), 8_460_000);
         assert_eq!(even.extents(), [345.0, 20.0]);
@@ -285,7 +290,7 @@ mod tests {
             .iter()
             .all(|p| (0.0..345.0).contains(&p[0]) && (0.0..20.0).contains(&p[1])));
         let coordinates: Vec<[f64; 2]> = (0..50_001).map(|k| [k as f64 * 0.01, (k % 100) as f64]).collect();
-        let sampled = Spread::of_coordinates(&coordinates, 100.0);
+        let sampled = Spread::of_coordinates(&coordinates, 100.0, Neighbourhood::Ball);
         assert!(sampled.points.len() <= POINTS + POINTS / 10, "{}", sampled.points.len());
         assert_eq!(sampled.particles(), 50_001);
         assert_eq!(sampled.extents(), [500.0, 99.0]);
@@ -295,7 +300,10 @@ mod tests {
             let owned: u64 = sampled.loads(shape, 5.4).iter().map(|r| r.owned).sum();
             assert!(owned.abs_diff(50_001) <= 7, "{shape:?}: {owned}");
         }
-        assert_eq!(Spread::of_coordinates(&[], 1.0).extents(), [0.0, 0.0]);
+        assert_eq!(
+            Spread::of_coordinates(&[], 1.0, Neighbourhood::Ball).extents(),
+            [0.0, 0.0]
+        );
     }
 
     /// A lattice in storage order (x fastest), thinned to `POINTS`, keeps
@@ -309,7 +317,7 @@ mod tests {
         let lattice: Vec<[f64; 2]> = (0..side * side)
             .map(|k| [(k % side) as f64, (k / side) as f64])
             .collect();
-        let sampled = Spread::of_coordinates(&lattice, 100.0);
+        let sampled = Spread::of_coordinates(&lattice, 100.0, Neighbourhood::Ball);
         assert!(sampled.points.len() < lattice.len() / 3, "{}", sampled.points.len());
         let mut columns: Vec<u64> = sampled.points.iter().map(|p| p[0] as u64).collect();
         columns.sort_unstable();
@@ -321,6 +329,21 @@ mod tests {
     /// z) on 256 cores is cut into a grid, predicted faster than the best
     /// plain slabs; a film thinner than the halo along the second axis is
     /// never cut across it.
+    /// A 2D scene's neighbours lie in a disc: across the faces of plain
+    /// slabs its ghosts pair with (2/(3 pi)) / (3/16) = 1.13 times the
+    /// entries a ball's would (the two mean shares across a plane), with
+    /// the same ghosts.
+    #[test]
+    fn a_2d_scene_prices_its_ghost_pairs_with_the_disc() {
+        let of = |n| Spread::even(1_000_000, [400.0, 40.0], 300.0, n).loads([16, 1], 5.4);
+        let (ball, disc) = (of(Neighbourhood::Ball), of(Neighbourhood::Disc));
+        let sum = |l: &[RankLoad], f: fn(&RankLoad) -> u64| l.iter().map(f).sum::<u64>();
+        assert_eq!(sum(&ball, |r| r.ghosts_in), sum(&disc, |r| r.ghosts_in));
+        let ratio = sum(&disc, |r| r.ghost_pairs) as f64 / sum(&ball, |r| r.ghost_pairs) as f64;
+        let expected = 2.0 / (3.0 * std::f64::consts::PI) / (3.0 / 16.0);
+        assert!((ratio / expected - 1.0).abs() < 0.01, "{ratio} against {expected}");
+    }
+
     #[test]
     fn a_wide_film_gets_a_grid_and_a_thin_one_slabs() {
         let costs = measured_costs();
@@ -336,7 +359,7 @@ mod tests {
         assert!(all
             .iter()
             .all(|l| l.ranks * l.threads == 256 && l.ranks % l.slabs_per_column == 0));
-        let thin = [Spread::even(8_460_000, [345.0, 3.0], 790.0)];
+        let thin = [Spread::even(8_460_000, [345.0, 3.0], 790.0, Neighbourhood::Ball)];
         let l = best_layout(&costs, &traffic(), &thin, 5.4, 64);
         assert_eq!(l.slabs_per_column, 1, "{l:?}");
     }
@@ -353,7 +376,7 @@ mod tests {
                     if particles > 500 && !many {
                         continue;
                     }
-                    let states = [Spread::even(particles, [extent; 2], 790.0)];
+                    let states = [Spread::even(particles, [extent; 2], 790.0, Neighbourhood::Ball)];
                     let l = best_layout(&costs, &traffic(), &states, 5.4, cores);
                     assert_eq!(
                         l.ranks * l.threads,
@@ -423,7 +446,7 @@ mod tests {
         // per core would be a fiftieth of the halo wide); a grid cuts it
         // into boxes a third of the halo wide, still far below the film's
         // efficiency on the same cores.
-        let small = [Spread::even(24_656, [28.2; 2], 1169.0)];
+        let small = [Spread::even(24_656, [28.2; 2], 1169.0, Neighbourhood::Ball)];
         let on_slabs = layouts(&costs, &traffic(), &small, 5.4, 256)
             .into_iter()
             .filter(|l| l.slabs_per_column == 1)
@@ -451,8 +474,8 @@ mod tests {
     fn the_advice_is_the_fastest_of_all_splits() {
         let costs = measured_costs();
         let states = [
-            Spread::even(8_460_000, [345.0; 2], 790.0),
-            Spread::even(8_460_000, [34.5; 2], 790.0),
+            Spread::even(8_460_000, [345.0; 2], 790.0, Neighbourhood::Ball),
+            Spread::even(8_460_000, [34.5; 2], 790.0, Neighbourhood::Ball),
         ];
         let all = layouts(&costs, &traffic(), &states, 5.4, 48);
         let mut splits: Vec<_> = all.iter().map(|l| (l.ranks, l.threads)).collect();

@@ -6,10 +6,11 @@
 //! slabs across one axis, and inside each column, slabs across a second
 //! axis balanced by that column's own work.
 
-use crate::domain::exchange::halo_plan;
+use crate::domain::exchange::{for_each_send, plan_by};
 pub use crate::domain::grid::SlabGrid;
 use crate::domain::slabs::{Slabs, WorkHistogram};
 use crate::threads::RowBlocks;
+use std::collections::HashMap;
 
 /// Particles with their work, visited in a fixed order as often as needed
 /// (the scaled drops are made again on every visit, never stored).
@@ -29,42 +30,69 @@ impl Cloud for Vec<([f64; 3], u64)> {
 pub trait Partition {
     fn ranks(&self) -> usize;
     fn owner(&self, p: [f64; 3]) -> usize;
+    /// The ranks whose box, widened by `width`, holds `p` (its owner among
+    /// them), as the solver's halo plan asks (`Slabs::ranks_within`,
+    /// `SlabGrid::ranks_within`).
+    fn ranks_within(&self, p: [f64; 3], width: f64) -> Box<dyn Iterator<Item = usize> + '_>;
     /// For every rank, the indices of `points` (owned by `me`) it needs as
-    /// ghosts within `width`: `halo_plan` for slabs.
-    fn plan(&self, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>>;
+    /// ghosts within `width`: the solver's `plan_by` (`halo_plan` for slabs).
+    fn plan(&self, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
+        plan_by(self.ranks(), me, points, |p| self.ranks_within(*p, width))
+    }
     /// The box `rank` owns: [lo, hi) per axis (infinite where not cut).
     fn region(&self, rank: usize) -> [[f64; 2]; 3];
 }
 
+/// Where a particle's neighbours lie in the model's cloud, whose cut axes
+/// are x and z: in a ball (a 3D scene), or in the disc of the x-z plane (a
+/// 2D scene, whose split axis and second axis the advice places on x and z).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Neighbourhood {
+    Ball,
+    Disc,
+}
+
+impl Neighbourhood {
+    /// The neighbourhood of a scene of `dimensions` (2 or 3).
+    pub fn of_dimensions(dimensions: usize) -> Self {
+        if dimensions == 2 {
+            Self::Disc
+        } else {
+            Self::Ball
+        }
+    }
+}
+
 /// The share of a particle's neighbours within a radius that lie in a box
 /// cut along x and z (y is never cut: the impact's film is thin in y), for
-/// neighbours spread uniformly in the ball: the ball's volume in the box
-/// over its whole volume, from a table of the ball's volume beyond x > u,
-/// z > v (in radii) and inclusion-exclusion. In a film thinner than the
-/// ball the neighbours lie nearer a disc; the work check of
+/// neighbours spread uniformly in the ball (or the disc): the ball's volume
+/// (the disc's area) in the box over its whole, from a table of the part
+/// beyond x > u, z > v (in radii) and inclusion-exclusion. Across one plane
+/// at a distance uniform in 0..1 radius, the mean share is 3/16 for the ball
+/// and 2/(3 pi) for the disc (a unit test checks both). In a 3D film thinner
+/// than the ball the neighbours lie nearer a disc; the work check of
 /// docs/scaling.md compares the sums with exact counts.
-pub struct BallShares {
+pub struct NeighbourShares {
     /// beyond[i * (N + 1) + k]: the share with x > u_i and z > v_k,
     /// u_i = -1 + 2 i / N.
     beyond: Vec<f64>,
 }
 
-const BALL_TABLE: usize = 256;
+const SHARE_TABLE: usize = 256;
 
-impl Default for BallShares {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl BallShares {
-    pub fn new() -> Self {
-        let n = BALL_TABLE;
+impl NeighbourShares {
+    pub fn new(neighbourhood: Neighbourhood) -> Self {
+        let n = SHARE_TABLE;
         let h = 2.0 / n as f64;
-        // The ball's chord along y over the cell (x, z) of the grid, at its centre.
+        // The weight of the cell (x, z) of the grid, at its centre: the
+        // ball's chord along y, or 1 inside the disc.
         let chord = |i: usize, k: usize| {
             let (x, z) = (-1.0 + (i as f64 + 0.5) * h, -1.0 + (k as f64 + 0.5) * h);
-            2.0 * (1.0 - x * x - z * z).max(0.0).sqrt()
+            let inside = 1.0 - x * x - z * z;
+            match neighbourhood {
+                Neighbourhood::Ball => 2.0 * inside.max(0.0).sqrt(),
+                Neighbourhood::Disc => f64::from(u8::from(inside > 0.0)),
+            }
         };
         let side = n + 1;
         let mut beyond = vec![0.0; side * side];
@@ -83,10 +111,12 @@ impl BallShares {
 
     /// The share with x > u and z > v (radii from the particle), bilinear in the table.
     fn beyond(&self, u: f64, v: f64) -> f64 {
-        let n = BALL_TABLE;
+        let n = SHARE_TABLE;
         let at = |t: f64| {
             let f = ((t.clamp(-1.0, 1.0) + 1.0) / 2.0 * n as f64).min(n as f64 - 1e-9);
-            (f.floor() as usize, f - f.floor())
+            // f >= 0, so the cast is its floor (without a call to libm's).
+            let i = f as usize;
+            (i, f - i as f64)
         };
         let ((i, a), (k, b)) = (at(u), at(v));
         let side = n + 1;
@@ -119,9 +149,8 @@ impl Partition for Slabs {
         Slabs::owner(self, p[self.axis])
     }
 
-    fn plan(&self, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
-        let coordinates: Vec<f64> = points.iter().map(|p| p[self.axis]).collect();
-        halo_plan(self, me, width, &coordinates)
+    fn ranks_within(&self, p: [f64; 3], width: f64) -> Box<dyn Iterator<Item = usize> + '_> {
+        Box::new(Slabs::ranks_within(self, p[self.axis], width))
     }
 
     fn region(&self, rank: usize) -> [[f64; 2]; 3] {
@@ -174,8 +203,9 @@ impl Partition for SlabGrid {
         SlabGrid::owner(self, &p)
     }
 
-    fn plan(&self, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
-        grid_halo_plan(self, me, width, points)
+    fn ranks_within(&self, p: [f64; 3], width: f64) -> Box<dyn Iterator<Item = usize> + '_> {
+        // The grid's iterator borrows the point: collect its few ranks.
+        Box::new(SlabGrid::ranks_within(self, &p, width).collect::<Vec<_>>().into_iter())
     }
 
     fn region(&self, rank: usize) -> [[f64; 2]; 3] {
@@ -190,7 +220,7 @@ impl Partition for SlabGrid {
 /// `halo_plan` for a slab grid: every owned particle goes to each other
 /// rank whose box, widened by `width`, holds it (as `Decomposition::build_halo`).
 pub fn grid_halo_plan(grid: &SlabGrid, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
-    crate::domain::exchange::plan_by(grid.ranks(), me, points, |p| grid.ranks_within(p, width))
+    plan_by(grid.ranks(), me, points, |p| grid.ranks_within(p, width))
 }
 
 /// One rank's share of a decomposition.
@@ -210,7 +240,7 @@ pub struct RankLoad {
     /// particle; the few wall entries of the lowest layers included).
     pub entries: u64,
     /// Pairs of its particles with its ghosts: each ghost's entries times
-    /// the share of its neighbours in this rank's box (`BallShares`).
+    /// the share of its neighbours in this rank's box (`NeighbourShares`).
     pub ghost_pairs: u64,
 }
 
@@ -239,8 +269,11 @@ pub struct Loads {
 /// made in pieces without holding 100M positions.
 const CHUNK: usize = 1 << 21;
 
-/// The loads of `partition` over `cloud` with ghosts within `width`.
-pub fn loads(cloud: &dyn Cloud, partition: &dyn Partition, width: f64) -> Loads {
+/// The loads of `partition` over `cloud` with ghosts within `width`, the
+/// neighbours of each particle in `neighbourhood`. The ghosts are counted
+/// per pair of ranks that trade any (a map, not ranks x ranks counts,
+/// which were 128 MB at 4096 ranks, and no list per receiver per sender).
+pub fn loads(cloud: &dyn Cloud, partition: &dyn Partition, width: f64, neighbourhood: Neighbourhood) -> Loads {
     let n = partition.ranks();
     let mut ranks = vec![RankLoad::default(); n];
     cloud.visit(&mut |p, w| {
@@ -252,24 +285,33 @@ pub fn loads(cloud: &dyn Cloud, partition: &dyn Partition, width: f64) -> Loads 
     let busiest = (0..n)
         .max_by_key(|&r| (ranks[r].work, std::cmp::Reverse(r)))
         .unwrap_or(0);
-    // pairs[from * n + to]: ghosts `from` sends `to` per exchange.
-    let mut pairs = vec![0u64; n * n];
+    // pairs[(from, to)]: ghosts `from` sends `to` per exchange.
+    let mut pairs: HashMap<(usize, usize), u64> = HashMap::new();
     let mut ghost_pairs = vec![0.0f64; n];
-    let shares = BallShares::new();
+    let shares = NeighbourShares::new(neighbourhood);
     let regions: Vec<[[f64; 2]; 3]> = (0..n).map(|r| partition.region(r)).collect();
     let mut buckets: Vec<(Vec<[f64; 3]>, Vec<u64>)> = vec![(Vec::new(), Vec::new()); n];
     let mut buffered = 0;
+    // One sender's ghosts per receiver, and the receivers it touched.
+    let (mut sent, mut touched) = (vec![0u64; n], Vec::new());
     let mut flush = |buckets: &mut Vec<(Vec<[f64; 3]>, Vec<u64>)>| {
         for (from, (points, work)) in buckets.iter_mut().enumerate() {
             if points.is_empty() {
                 continue;
             }
-            for (to, list) in partition.plan(from, width, points).iter().enumerate() {
-                pairs[from * n + to] += list.len() as u64;
-                for &k in list {
-                    let (p, w) = (points[k as usize], work[k as usize]);
-                    ghost_pairs[to] += w.saturating_sub(1) as f64 * shares.in_region(p, width, &regions[to]);
+            // Each rank's ghost pairs are summed in point order, as from
+            // the plan's lists.
+            let ranks_within = |p: &[f64; 3]| partition.ranks_within(*p, width);
+            for_each_send(from, points, ranks_within, |to, k| {
+                if sent[to] == 0 {
+                    touched.push(to);
                 }
+                sent[to] += 1;
+                let (p, w) = (points[k as usize], work[k as usize]);
+                ghost_pairs[to] += w.saturating_sub(1) as f64 * shares.in_region(p, width, &regions[to]);
+            });
+            for to in touched.drain(..) {
+                *pairs.entry((from, to)).or_insert(0) += std::mem::take(&mut sent[to]);
             }
             points.clear();
             work.clear();
@@ -294,16 +336,12 @@ pub fn loads(cloud: &dyn Cloud, partition: &dyn Partition, width: f64) -> Loads 
     for (r, g) in ranks.iter_mut().zip(&ghost_pairs) {
         r.ghost_pairs = g.round() as u64;
     }
-    for from in 0..n {
-        for to in 0..n {
-            let g = pairs[from * n + to];
-            if g > 0 {
-                ranks[from].ghosts_out += g;
-                ranks[from].partners_out += 1;
-                ranks[to].ghosts_in += g;
-                ranks[to].partners_in += 1;
-            }
-        }
+    // Integer sums: the map's order changes nothing.
+    for (&(from, to), &g) in &pairs {
+        ranks[from].ghosts_out += g;
+        ranks[from].partners_out += 1;
+        ranks[to].ghosts_in += g;
+        ranks[to].partners_in += 1;
     }
     Loads {
         ranks,
@@ -321,7 +359,8 @@ pub fn loads(cloud: &dyn Cloud, partition: &dyn Partition, width: f64) -> Loads 
 /// which follows the lattice the drop was made on (z slowest, as the
 /// canonical order). Each row's pairs with the blocks above its own are its
 /// entries times the share of its neighbours in the rank's box above its
-/// block's upper face (`BallShares`). docs/scaling.md compares the share
+/// block's upper face (`NeighbourShares`, the ball: the model's scenes are
+/// 3D). docs/scaling.md compares the share
 /// with exact counts and with the terms the solver counted on 1 x 2.
 pub fn block_cross_share(
     points: &[[f64; 3]],
@@ -336,7 +375,7 @@ pub fn block_cross_share(
     }
     let cloud: Vec<([f64; 3], u64)> = points.iter().copied().zip(rows.iter().copied()).collect();
     let blocks = balanced_slabs(&cloud, 2, threads, width);
-    let shares = BallShares::new();
+    let shares = NeighbourShares::new(Neighbourhood::Ball);
     let mut cross = 0.0;
     for (p, w) in &cloud {
         let k = blocks.owner(p[2]);
@@ -386,7 +425,7 @@ mod tests {
         assert_eq!(slabs.faces.len(), 3);
         let face = slabs.faces[1];
         assert!(face > 4.5 && face <= 5.5, "{face}");
-        let l = loads(&cloud, &slabs, 2.2);
+        let l = loads(&cloud, &slabs, 2.2, Neighbourhood::Ball);
         assert_eq!(l.ranks[0].owned, 5);
         assert_eq!(l.ranks[1].work, 5);
         let expected = RankLoad {
@@ -407,6 +446,36 @@ mod tests {
         assert_eq!(l.busiest_rows, vec![1; 5]);
     }
 
+    /// Across one plane at a distance d uniform in 0..1 radius, the share
+    /// of a ball beyond it averages 3/16, and of a disc 2/(3 pi): the
+    /// integrals of the cap's volume, pi (1 - d)^2 (2 + d) / 3 over 4 pi / 3,
+    /// and of the segment's area, (acos d - d sqrt(1 - d^2)) / pi.
+    #[test]
+    fn the_shares_across_a_plane_average_the_ball_and_the_disc_integrals() {
+        let samples = 2000;
+        for (shape, mean) in [
+            (Neighbourhood::Ball, 3.0 / 16.0),
+            (Neighbourhood::Disc, 2.0 / (3.0 * std::f64::consts::PI)),
+        ] {
+            let shares = NeighbourShares::new(shape);
+            let beyond = |d: f64| {
+                let mut region = [[f64::NEG_INFINITY, f64::INFINITY]; 3];
+                region[0][0] = d;
+                shares.in_region([0.0; 3], 1.0, &region)
+            };
+            let got = (0..samples)
+                .map(|k| beyond((k as f64 + 0.5) / samples as f64))
+                .sum::<f64>()
+                / samples as f64;
+            assert!((got / mean - 1.0).abs() < 0.005, "{shape:?}: {got} against {mean}");
+            // Across z the same (the table is symmetric), and the whole plane's far side is half.
+            let mut far_z = [[f64::NEG_INFINITY, f64::INFINITY]; 3];
+            far_z[2][0] = 0.3;
+            assert!((shares.in_region([0.0; 3], 1.0, &far_z) - beyond(0.3)).abs() < 1e-9);
+            assert!((beyond(0.0) - 0.5).abs() < 1e-3, "{shape:?}: {}", beyond(0.0));
+        }
+    }
+
     #[test]
     fn thin_slabs_send_ghosts_to_every_rank_within_the_halo() {
         // Five slabs of two particles (2 wide) and a halo of 3: a middle
@@ -414,7 +483,7 @@ mod tests {
         // outermost particles to one fewer.
         let cloud = row_of_ten();
         let slabs = balanced_slabs(&cloud, 0, 5, 16.0);
-        let l = loads(&cloud, &slabs, 3.0);
+        let l = loads(&cloud, &slabs, 3.0, Neighbourhood::Ball);
         let ghosts: Vec<u64> = l.ranks.iter().map(|r| r.ghosts_in).collect();
         // Rank 0 [0, 2): ghosts from x in [2, 5): 2.5, 3.5, 4.5 -> 3.
         // Rank 2 [4, 6): x in [1, 4) and [6, 9): 6.
@@ -436,7 +505,10 @@ mod tests {
         let slabs = balanced_slabs(&cloud, 0, 4, 1.0);
         let grid = SlabGrid::balanced(&cloud, [0, 2], [4, 1], 1.0);
         assert_eq!(grid.across, slabs);
-        assert_eq!(loads(&cloud, &grid, 1.0), loads(&cloud, &slabs, 1.0));
+        assert_eq!(
+            loads(&cloud, &grid, 1.0, Neighbourhood::Ball),
+            loads(&cloud, &slabs, 1.0, Neighbourhood::Ball)
+        );
         let points: Vec<[f64; 3]> = cloud.iter().map(|c| c.0).collect();
         for me in 0..4 {
             let mine: Vec<[f64; 3]> = points
@@ -459,7 +531,7 @@ mod tests {
         }
         let grid = SlabGrid::balanced(&cloud, [0, 2], [2, 2], 16.0);
         assert_eq!(grid.ranks(), 4);
-        let l = loads(&cloud, &grid, 1.2);
+        let l = loads(&cloud, &grid, 1.2, Neighbourhood::Ball);
         // A rank's box is 5 x 5; the particles within 1.2 of another box:
         // its row and column next to the faces (5 + 5 - 1 = 9 particles),
         // of which 5 go across x, 5 across z and 1 (the corner) diagonally.

@@ -95,7 +95,7 @@ impl Cloud for ScaledCloud<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scaling::decompose::{balanced_slabs, loads};
+    use crate::scaling::decompose::{balanced_slabs, loads, Neighbourhood};
 
     /// A slab of fluid 8 x 4 x 8 at `spacing` on a wall at y = 0 (spacing
     /// 0.5, one row), the fluid's lowest layer at y = 1.
@@ -184,7 +184,10 @@ mod tests {
         };
         let (e, x) = (cloud(&estimated), cloud(&exact));
         let slabs = balanced_slabs(&x, 0, 4, 5.4);
-        let (le, lx) = (loads(&e, &slabs, 5.4), loads(&x, &slabs, 5.4));
+        let (le, lx) = (
+            loads(&e, &slabs, 5.4, Neighbourhood::Ball),
+            loads(&x, &slabs, 5.4, Neighbourhood::Ball),
+        );
         let (te, tx) = (total(&estimated) as f64, total(&exact) as f64);
         for (a, b) in le.ranks.iter().zip(&lx.ranks) {
             assert_eq!((a.owned, a.ghosts_in), (b.owned, b.ghosts_in));

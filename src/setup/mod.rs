@@ -15,6 +15,7 @@ use crate::particles::{Kind, Particles};
 use crate::physics::Physics;
 use crate::scaling::advice::{best_layout, measured_costs, Layout, Spread, MAX_THREADS_PER_RANK};
 use crate::scaling::cost::Traffic;
+use crate::scaling::decompose::Neighbourhood;
 use crate::scene::init::{drop_particle_count, for_each_lattice_point};
 use crate::scene::schema::{Axis, Scene, WallSection, WallShape};
 use crate::scene::validate::Setup;
@@ -317,7 +318,11 @@ fn layout_inputs_of<const D: usize>(setup: &Setup, axis: usize) -> Result<Layout
         .filter(|&i| particles.kind[i] == Kind::Fluid)
         .map(|i| [particles.position[i][axis], particles.position[i][second]])
         .collect();
-    let mut states = vec![("start", Spread::of_coordinates(&fluid, work_per_particle))];
+    let neighbourhood = Neighbourhood::of_dimensions(D);
+    let mut states = vec![(
+        "start",
+        Spread::of_coordinates(&fluid, work_per_particle, neighbourhood),
+    )];
     if let Some(b) = &scene.domain {
         // Walls lie across y and gravity acts along -y (or in the x-y plane
         // of an incline): the film at its widest fills the box across every
@@ -336,7 +341,12 @@ fn layout_inputs_of<const D: usize>(setup: &Setup, axis: usize) -> Result<Layout
         };
         states.push((
             "spread",
-            Spread::even(fluid.len() as u64, [film(axis), film(second)], work_per_particle),
+            Spread::even(
+                fluid.len() as u64,
+                [film(axis), film(second)],
+                work_per_particle,
+                neighbourhood,
+            ),
         ));
     }
     let costs = measured_costs();
