@@ -325,10 +325,6 @@ mod tests {
         assert_eq!(columns.len(), side);
     }
 
-    /// The film (10M particles over the impact's spread, in x and
-    /// z) on 256 cores is cut into a grid, predicted faster than the best
-    /// plain slabs; a film thinner than the halo along the second axis is
-    /// never cut across it.
     /// A 2D scene's neighbours lie in a disc: across the faces of plain
     /// slabs its ghosts pair with (2/(3 pi)) / (3/16) = 1.13 times the
     /// entries a ball's would (the two mean shares across a plane), with
@@ -344,6 +340,10 @@ mod tests {
         assert!((ratio / expected - 1.0).abs() < 0.01, "{ratio} against {expected}");
     }
 
+    /// The film (10M particles over the impact's spread, in x and
+    /// z) on 256 cores is cut into a grid, predicted faster than the best
+    /// plain slabs; a film thinner than the halo along the second axis is
+    /// never cut across it.
     #[test]
     fn a_wide_film_gets_a_grid_and_a_thin_one_slabs() {
         let costs = measured_costs();
