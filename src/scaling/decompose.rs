@@ -6,7 +6,7 @@
 //! slabs across one axis, and inside each column, slabs across a second
 //! axis balanced by that column's own work.
 
-use crate::domain::exchange::{for_each_send, plan_by};
+use crate::domain::exchange::for_each_send;
 pub use crate::domain::grid::SlabGrid;
 use crate::domain::slabs::{Slabs, WorkHistogram};
 use crate::threads::RowBlocks;
@@ -34,11 +34,6 @@ pub trait Partition {
     /// them), as the solver's halo plan asks (`Slabs::ranks_within`,
     /// `SlabGrid::ranks_within`).
     fn ranks_within(&self, p: [f64; 3], width: f64) -> Box<dyn Iterator<Item = usize> + '_>;
-    /// For every rank, the indices of `points` (owned by `me`) it needs as
-    /// ghosts within `width`: the solver's `plan_by` (`halo_plan` for slabs).
-    fn plan(&self, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
-        plan_by(self.ranks(), me, points, |p| self.ranks_within(*p, width))
-    }
     /// The box `rank` owns: [lo, hi) per axis (infinite where not cut).
     fn region(&self, rank: usize) -> [[f64; 2]; 3];
 }
@@ -215,12 +210,6 @@ impl Partition for SlabGrid {
         region[self.second_axis()] = within;
         region
     }
-}
-
-/// `halo_plan` for a slab grid: every owned particle goes to each other
-/// rank whose box, widened by `width`, holds it (as `Decomposition::build_halo`).
-pub fn grid_halo_plan(grid: &SlabGrid, me: usize, width: f64, points: &[[f64; 3]]) -> Vec<Vec<u32>> {
-    plan_by(grid.ranks(), me, points, |p| grid.ranks_within(p, width))
 }
 
 /// One rank's share of a decomposition.
@@ -408,6 +397,7 @@ pub fn thread_imbalance(rows: &[u64], threads: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::domain::exchange::{halo_plan, plan_by};
 
     /// Unit work at x = 0.5, 1.5, ..., 9.5 (one particle each), y = z = 0.
     fn row_of_ten() -> Vec<([f64; 3], u64)> {
@@ -516,7 +506,11 @@ mod tests {
                 .copied()
                 .filter(|&p| Partition::owner(&slabs, p) == me)
                 .collect();
-            assert_eq!(grid_halo_plan(&grid, me, 1.0, &mine), slabs.plan(me, 1.0, &mine));
+            let xs: Vec<f64> = mine.iter().map(|p| p[0]).collect();
+            assert_eq!(
+                plan_by(grid.ranks(), me, &mine, |p| grid.ranks_within(p, 1.0)),
+                halo_plan(&slabs, me, 1.0, &xs)
+            );
         }
     }
 
